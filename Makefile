@@ -1,0 +1,43 @@
+# The commands the README names. `make setup` is idempotent: a second run with nothing changed takes seconds.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+
+.PHONY: setup test lint format bench demo clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q -e '.[dev]'
+	@# torch-scatter has no wheel for this torch: build it against the installed torch (about 3 minutes, once).
+	@$(PY) -c "import torch_scatter" 2>/dev/null || \
+		$(PY) -m pip install -q --no-build-isolation --no-cache-dir torch-scatter
+	$(PY) -c "import torch_scatter, beacon; print('setup ok: torch-scatter', torch_scatter.__version__)"
+	@rm -f $(VENV)/.installed-*
+	@touch $@
+
+# pytest exits 5 when it collected no test; that is not a failure of the suite.
+test: setup
+	$(PY) -m pytest $(PYTEST_ARGS) || [ $$? -eq 5 ]
+
+lint: setup
+	$(VENV)/bin/ruff check src tests experiments
+	$(VENV)/bin/ruff format --check src tests experiments
+
+format: setup
+	$(VENV)/bin/ruff format src tests experiments
+	$(VENV)/bin/ruff check --fix src tests experiments
+
+bench: setup
+	$(PY) experiments/benchmarks/bev_pool.py --write docs/benchmarks.md
+
+demo: setup
+	@echo "make demo arrives with training (issue: two-stage training and evaluation)."
+	@echo "Until then, this checks the installation:"
+	$(PY) -m beacon.doctor
+	$(PY) -m beacon.registry
+
+clean:
+	rm -rf runs multirun outputs .pytest_cache

@@ -1,0 +1,18 @@
+# Root config: `python -m beacon.<entry point>` composes this. Each group is a folder under conf/, each option
+# a file. `experiment=NAME` picks a whole setup (conf/experiment/NAME.yaml); `+ablation=NAME` changes exactly
+# one thing of it (conf/ablation/NAME.yaml). See docs/configs.md.
+defaults:
+  - paths: default
+  - hydra: default
+  - trainer: default
+  - logger: csv
+  - data: procedural
+  - model/scatter: torch
+  - _self_
+  - optional experiment: null
+
+# Names the run folders: runs/<date>/<time>-<run_name> and, in a sweep, multirun/<date>/<time>/<run_name>.
+experiment_name: base
+ablation_name: none
+seed: 0
+run_name: ${experiment_name}-${ablation_name}-s${seed}

@@ -1,0 +1,88 @@
+"""Geodesic distances on a traversable BEV map (DESIGN §3).
+
+8-connected moves between traversable cells: orthogonal steps cost ``cell_m``, diagonal steps ``cell_m·√2``,
+and a diagonal step is allowed only when both orthogonal neighbours it passes are traversable (no corner
+cutting). Exact shortest paths by Dijkstra (scipy's C implementation) on the cell graph.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+# (di, dj, is_diagonal) for the four moves that, with their reverses, make up the 8-neighbourhood.
+_MOVES = ((0, 1, False), (1, 0, False), (1, 1, True), (1, -1, True))
+
+
+def _as_numpy_bool(traversable: torch.Tensor | np.ndarray) -> np.ndarray:
+    array = traversable.detach().cpu().numpy() if isinstance(traversable, torch.Tensor) else np.asarray(traversable)
+    return array.astype(bool, copy=False)
+
+
+def cell_graph(traversable: np.ndarray, cell_m: float) -> coo_matrix:
+    """Sparse symmetric adjacency over the H·W cells of a (H, W) bool map, weights in metres."""
+    height, width = traversable.shape
+    index = np.arange(height * width).reshape(height, width)
+    rows, cols, weights = [], [], []
+    for di, dj, diagonal in _MOVES:
+        # Cells a = (i, j) and b = (i + di, j + dj) with both inside the map.
+        i0, i1 = 0, height - di
+        j0, j1 = max(0, -dj), width - max(0, dj)
+        a = (slice(i0, i1), slice(j0, j1))
+        b = (slice(i0 + di, i1 + di), slice(j0 + dj, j1 + dj))
+        ok = traversable[a] & traversable[b]
+        if diagonal:  # both orthogonal neighbours: (i + di, j) and (i, j + dj)
+            ok &= traversable[slice(i0 + di, i1 + di), slice(j0, j1)]
+            ok &= traversable[slice(i0, i1), slice(j0 + dj, j1 + dj)]
+        rows.append(index[a][ok])
+        cols.append(index[b][ok])
+        weights.append(np.full(int(ok.sum()), cell_m * (math.sqrt(2.0) if diagonal else 1.0)))
+    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    n = height * width
+    return coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))), shape=(n, n))
+
+
+def geodesic_distance(
+    traversable: torch.Tensor | np.ndarray, source_ij: torch.Tensor | np.ndarray, cell_m: float
+) -> torch.Tensor:
+    """Geodesic distance in metres from source cells.
+
+    traversable (G, G) bool with source_ij (2,) -> (G, G); with source_ij (K, 2) -> (K, G, G) on one map;
+    traversable (K, G, G) with source_ij (K, 2) -> (K, G, G), one source per map.
+    inf where unreachable or non-traversable; a non-traversable source gives inf everywhere.
+    """
+    maps = _as_numpy_bool(traversable)
+    sources = np.asarray(source_ij.detach().cpu() if isinstance(source_ij, torch.Tensor) else source_ij)
+    sources = sources.astype(np.int64)
+    single = sources.ndim == 1
+    sources = sources.reshape(-1, 2)
+    if maps.ndim == 2:
+        out = _distances_on_map(maps, sources, cell_m)
+    elif maps.ndim == 3:
+        if maps.shape[0] != sources.shape[0]:
+            raise ValueError(f"{maps.shape[0]} maps need as many sources, got {sources.shape[0]}")
+        out = np.stack([_distances_on_map(m, s[None], cell_m)[0] for m, s in zip(maps, sources, strict=True)])
+    else:
+        raise ValueError(f"traversable must be (G, G) or (K, G, G), got {maps.shape}")
+    result = torch.from_numpy(out.astype(np.float32))
+    return result[0] if single and maps.ndim == 2 else result
+
+
+def _distances_on_map(traversable: np.ndarray, sources: np.ndarray, cell_m: float) -> np.ndarray:
+    """(H, W) bool, (K, 2) long -> (K, H, W) float64 distances."""
+    height, width = traversable.shape
+    inside = (sources[:, 0] >= 0) & (sources[:, 0] < height) & (sources[:, 1] >= 0) & (sources[:, 1] < width)
+    if not inside.all():
+        raise ValueError(f"source cells {sources[~inside].tolist()} lie outside the {height}×{width} map")
+    out = np.full((sources.shape[0], height, width), np.inf)
+    usable = traversable[sources[:, 0], sources[:, 1]]
+    if usable.any():
+        flat_sources = sources[usable, 0] * width + sources[usable, 1]
+        distances = dijkstra(cell_graph(traversable, cell_m).tocsr(), directed=False, indices=flat_sources)
+        out[usable] = distances.reshape(-1, height, width)
+    out[:, ~traversable] = np.inf
+    return out

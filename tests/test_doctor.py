@@ -1,0 +1,26 @@
+"""`python -m beacon.doctor` reports what a user needs to debug an installation."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from beacon import doctor
+from beacon.geometry.scatter import torch_scatter_available
+
+
+def test_report_covers_versions_backend_accelerator_flags_and_paths() -> None:
+    rows = doctor.report()
+    sections = {section for section, _, _ in rows}
+    assert {"system", "package", "backend", "accelerator", "offline", "paths"} <= sections
+    values = {(section, item): value for section, item, value in rows}
+    assert values[("package", "torch")].startswith("2.")
+    expected = "ok" if torch_scatter_available() else "not installed"
+    assert values[("backend", "torch-scatter")].startswith(expected)
+    assert ("offline", "HF_HUB_OFFLINE") in values and ("paths", "data_dir") in values
+
+
+def test_cli_runs() -> None:
+    out = subprocess.run([sys.executable, "-m", "beacon.doctor"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "beacon doctor" in out.stdout and "torch-scatter" in out.stdout

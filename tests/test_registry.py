@@ -1,0 +1,96 @@
+"""The registry: errors, listing, and parity between registered components and their YAML files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from typing import Protocol
+
+import pytest
+from omegaconf import OmegaConf
+
+from beacon import registry
+from beacon.registry import Registry, RegistryError
+
+
+class _Gate(Protocol):
+    def __call__(self) -> None: ...
+
+
+def _fresh() -> Registry:
+    reg = Registry()
+    reg.define_kind("gate", _Gate, "a test kind")
+    return reg
+
+
+def test_register_get_and_names() -> None:
+    reg = _fresh()
+
+    @reg.register("gate", "learned")
+    class Learned: ...
+
+    @reg.register("gate", "identity")
+    class Identity: ...
+
+    assert reg.get("gate", "learned") is Learned
+    assert reg.names("gate") == ["identity", "learned"]
+
+
+def test_duplicate_name_is_rejected() -> None:
+    reg = _fresh()
+
+    @reg.register("gate", "learned")
+    class First: ...
+
+    with pytest.raises(RegistryError, match="already registered"):
+
+        @reg.register("gate", "learned")
+        class Second: ...
+
+
+def test_unknown_kind_and_name_list_the_available_ones() -> None:
+    reg = _fresh()
+
+    @reg.register("gate", "learned")
+    class Learned: ...
+
+    with pytest.raises(RegistryError, match=r"unknown kind 'gates'.*available: gate.*Did you mean 'gate'"):
+        reg.register("gates", "x")
+    with pytest.raises(RegistryError, match=r"available: learned.*Did you mean 'learned'"):
+        reg.get("gate", "learnd")
+
+
+def test_kind_redefinition_with_another_protocol_is_rejected() -> None:
+    reg = _fresh()
+
+    class Other(Protocol): ...
+
+    with pytest.raises(RegistryError, match="already defined"):
+        reg.define_kind("gate", Other, "again")
+
+
+def test_every_registered_component_has_its_yaml(repo_root) -> None:
+    for entry in registry.entries():
+        path = repo_root / entry.config_file
+        assert path.is_file(), f"{entry.kind} {entry.name!r} has no {entry.config_file}"
+        assert OmegaConf.load(path)["_target_"] == entry.import_path, f"{path} points elsewhere"
+
+
+def test_every_component_yaml_points_at_a_registered_class(repo_root) -> None:
+    registered = {(e.kind, e.name): e.import_path for e in registry.entries()}
+    kinds = {k.name for k in registry.kinds()}
+    files = sorted((repo_root / "conf" / "model").glob("*/*.yaml"))
+    assert files, "no component config files found"
+    for path in files:
+        kind, name = path.parent.name, path.stem
+        assert kind in kinds, f"{path}: folder {kind!r} is not a registered kind"
+        assert (kind, name) in registered, f"{path}: no {kind} component is registered as {name!r}"
+        assert OmegaConf.load(path)["_target_"] == registered[(kind, name)]
+
+
+def test_catalogue_cli_lists_components() -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "beacon.registry"], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert "scatter" in result.stdout and "torch_scatter" in result.stdout
+    assert "TorchScatterExtension" in result.stdout
