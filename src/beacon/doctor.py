@@ -40,10 +40,11 @@ def scatter_check() -> str:
     try:
         src = torch.randn(1000, 8)
         index = torch.randint(0, 50, (1000,))
+        native, extension = get_backend("torch"), get_backend("torch_scatter")
         worst = max(
-            float((get_backend("torch").scatter(src, index, 50, r) - get_backend("torch_scatter").scatter(src, index, 50, r)).abs().max())
+            float((native.scatter(src, index, 50, r) - extension.scatter(src, index, 50, r)).abs().max())
             for r in ("sum", "mean", "max")
-        )  # fmt: skip
+        )
     except Exception as error:  # an extension built against another torch fails here, not at import
         return f"broken: {type(error).__name__}: {error}"
     return f"ok (agrees with native torch to {worst:.1e})"

@@ -39,7 +39,7 @@ def freespace_from_depth(
     if depth.dim() != 4:
         raise ValueError(f"depth must be (V, H, W) or (B, V, H, W), got {tuple(depth.shape)}")
     step = grid.cell_m / 2.0 if step_m is None else step_m
-    batch_size, views = depth.shape[:2]
+    batch_size = depth.shape[0]
     cells = grid.size * grid.size
 
     depth = torch.nan_to_num(depth.float(), nan=0.0, posinf=0.0, neginf=0.0)
