@@ -19,9 +19,9 @@ import time
 from collections.abc import Callable
 
 import torch
+from benchmark_report import machine_description, write_section
 
 from beacon.geometry import BEVGrid, bev_pool, torch_scatter_available
-from benchmark_report import machine_description, write_section
 
 GRID = BEVGrid(6.4, 0.1)
 

@@ -2,17 +2,11 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
+import bev_pool as bench  # experiments/benchmarks, put on the path by conftest.py
 import torch
+from benchmark_report import write_section
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "benchmarks"))
-
-import bev_pool as bench  # noqa: E402
-from benchmark_report import write_section  # noqa: E402
-
-from beacon.geometry import BEVGrid, bev_pool  # noqa: E402
+from beacon.geometry import BEVGrid, bev_pool
 
 
 def test_cumsum_trick_reference_equals_bev_pool_sum() -> None:
