@@ -86,3 +86,27 @@ def _distances_on_map(traversable: np.ndarray, sources: np.ndarray, cell_m: floa
         out[usable] = distances.reshape(-1, height, width)
     out[:, ~traversable] = np.inf
     return out
+
+
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def descend(distance: np.ndarray, start_ij: tuple[int, int], max_steps: int | None = None) -> list[tuple[int, int]]:
+    """Cells visited following the steepest descent of a distance field (G, G) from ``start_ij`` towards its
+    source: a shortest path when ``distance`` comes from :func:`geodesic_distance`. Stops at the source, at a
+    local minimum, or after ``max_steps`` steps; the start cell is included."""
+    i, j = start_ij
+    path = [(i, j)]
+    steps = max_steps if max_steps is not None else distance.size
+    height, width = distance.shape
+    for _ in range(steps):
+        best = (distance[i, j], i, j)
+        for di, dj in _NEIGHBOURS:
+            ni, nj = i + di, j + dj
+            if 0 <= ni < height and 0 <= nj < width and distance[ni, nj] < best[0]:
+                best = (distance[ni, nj], ni, nj)
+        if (best[1], best[2]) == (i, j):
+            break
+        i, j = best[1], best[2]
+        path.append((i, j))
+    return path

@@ -1,0 +1,300 @@
+"""A procedural scene: layout, furniture, pedestrians, and its static geometry as render primitives.
+
+Everything is deterministic from the seed. Static structure (walls, furniture) is a list of axis-aligned boxes and
+vertical cylinders; pedestrians are pairs of cylinders (legs, torso) whose positions depend on the timestep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from beacon.sim.procedural.catalogue import CATEGORIES, CATEGORY_BY_NAME, CLOTHING, COLOURS, Category
+from beacon.sim.procedural.layout import WALL_HEIGHT, Layout, Room, generate_layout
+
+AGENT_RADIUS = 0.18
+FURNITURE_CLEARANCE = 0.55  # free gap kept between pieces so the agent can pass
+DOOR_KEEP_OUT = 0.9
+
+
+@dataclass
+class SceneObject:
+    """A furniture piece: footprint box (x0, y0, x1, y1), height, category, colour name, room index."""
+
+    index: int
+    category: str
+    colour: str
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    height: float
+    room: int
+
+    @property
+    def center(self) -> np.ndarray:
+        return np.array([(self.x0 + self.x1) / 2, (self.y0 + self.y1) / 2])
+
+    @property
+    def half_size(self) -> np.ndarray:
+        return np.array([(self.x1 - self.x0) / 2, (self.y1 - self.y0) / 2])
+
+    @property
+    def name(self) -> str:
+        return f"{self.colour} {self.category}"
+
+
+@dataclass
+class Primitives:
+    """Render primitives. Boxes: min/max (N, 3). Cylinders: centre (M, 2), radius, z range (M,). Each has a linear
+    RGB colour, a texture pattern id and an instance id (index into ``Scene.instance_classes``)."""
+
+    box_min: np.ndarray
+    box_max: np.ndarray
+    box_colour: np.ndarray
+    box_pattern: np.ndarray
+    box_instance: np.ndarray
+    cyl_center: np.ndarray
+    cyl_radius: np.ndarray
+    cyl_z: np.ndarray
+    cyl_colour: np.ndarray
+    cyl_pattern: np.ndarray
+    cyl_instance: np.ndarray
+
+
+@dataclass
+class Pedestrian:
+    """A person-sized cylinder pair moving along waypoints; ``positions[t]`` is its floor xy at timestep t."""
+
+    index: int
+    radius: float
+    height: float
+    legs: tuple[float, float, float]
+    torso: tuple[float, float, float]
+    positions: np.ndarray
+
+
+@dataclass
+class Scene:
+    seed: int
+    layout: Layout
+    objects: list[SceneObject]
+    pedestrians: list[Pedestrian]
+    static: Primitives
+    instance_classes: dict[int, str] = field(default_factory=dict)
+    floor_colours: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+    @property
+    def rooms(self) -> list[Room]:
+        return self.layout.rooms
+
+    def room_at(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) world xy -> (N,) room index, −1 outside every room interior."""
+        xy = np.atleast_2d(xy)
+        out = np.full(len(xy), -1)
+        for room in self.rooms:
+            inside = (xy[:, 0] >= room.x0) & (xy[:, 0] < room.x1) & (xy[:, 1] >= room.y0) & (xy[:, 1] < room.y1)
+            out[inside] = room.index
+        return out
+
+    def static_clearance(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) world xy -> (N,) distance to the nearest static footprint (walls, furniture); ≤ 0 inside one.
+        Points outside the house get −1."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        s = self.static
+        lo, hi = s.box_min[None, :, :2], s.box_max[None, :, :2]
+        outside = np.maximum(np.maximum(lo - xy[:, None], xy[:, None] - hi), 0.0)
+        inside = np.minimum(np.maximum(lo - xy[:, None], xy[:, None] - hi).max(axis=2), 0.0)
+        box_distance = np.linalg.norm(outside, axis=2) + inside  # signed distance per box (N, B)
+        distance = box_distance.min(axis=1) if box_distance.shape[1] else np.full(len(xy), np.inf)
+        if len(s.cyl_radius):
+            cyl = np.linalg.norm(xy[:, None] - s.cyl_center[None], axis=2) - s.cyl_radius[None]
+            distance = np.minimum(distance, cyl.min(axis=1))
+        width, depth = self.layout.width, self.layout.depth
+        in_house = (xy[:, 0] > 0) & (xy[:, 0] < width) & (xy[:, 1] > 0) & (xy[:, 1] < depth)
+        return np.where(in_house, distance, -1.0)
+
+    def is_free(self, xy: np.ndarray, radius: float = AGENT_RADIUS) -> np.ndarray:
+        """(N, 2) -> (N,) bool: an agent of ``radius`` can stand there (static structure only)."""
+        return self.static_clearance(xy) > radius
+
+    def pedestrian_primitives(self, timestep: int) -> tuple[np.ndarray, ...]:
+        """Cylinders of every pedestrian at ``timestep``: centre (2P, 2), radius, z range, colour, instance."""
+        centres, radii, z, colours, instances = [], [], [], [], []
+        for person in self.pedestrians:
+            position = person.positions[min(timestep, len(person.positions) - 1)]
+            split = person.height * 0.48
+            for (z0, z1), colour, shrink in (((0.0, split), person.legs, 0.75), ((split, person.height),
+                                                                                   person.torso, 1.0)):  # fmt: skip
+                centres.append(position)
+                radii.append(person.radius * shrink)
+                z.append((z0, z1))
+                colours.append(colour)
+                instances.append(self._pedestrian_instance(person.index))
+        return (
+            np.array(centres).reshape(-1, 2), np.array(radii), np.array(z).reshape(-1, 2),
+            np.array(colours).reshape(-1, 3), np.array(instances, dtype=np.int64),
+        )  # fmt: skip
+
+    def pedestrian_positions(self, timestep: int) -> np.ndarray:
+        """(P, 2) floor positions of the pedestrians at ``timestep``."""
+        return np.array([p.positions[min(timestep, len(p.positions) - 1)] for p in self.pedestrians]).reshape(-1, 2)
+
+    def _pedestrian_instance(self, index: int) -> int:
+        return 1_000_000 + index
+
+    def world_grid(self, cell_m: float, radius: float = AGENT_RADIUS) -> np.ndarray:
+        """(Nx, Ny) bool: where an agent of ``radius`` can stand; cell (a, b) has centre ((a + ½)·cell, (b + ½)·cell)."""
+        nx, ny = int(np.ceil(self.layout.width / cell_m)), int(np.ceil(self.layout.depth / cell_m))
+        a, b = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+        centres = np.stack([(a + 0.5) * cell_m, (b + 0.5) * cell_m], axis=-1).reshape(-1, 2)
+        return self.is_free(centres, radius).reshape(nx, ny)
+
+
+def _place_furniture(layout: Layout, rng: np.random.Generator) -> list[SceneObject]:
+    objects: list[SceneObject] = []
+    for room in layout.rooms:
+        if room.kind == "hallway":
+            candidates = [c for c in CATEGORIES if c.name in ("plant", "cabinet", "shelf", "lamp")]
+            count = int(rng.integers(0, 3))
+        else:
+            candidates = [c for c in CATEGORIES if room.kind in c.rooms]
+            count = int(rng.integers(3, 7))
+        for _ in range(count):
+            category = candidates[int(rng.integers(len(candidates)))]
+            for _attempt in range(25):
+                placed = _try_place(category, room, layout, objects, rng)
+                if placed is not None:
+                    objects.append(placed)
+                    break
+    return objects
+
+
+def _try_place(
+    category: Category, room: Room, layout: Layout, objects: list[SceneObject], rng: np.random.Generator
+) -> SceneObject | None:
+    width, depth = rng.uniform(*category.width), rng.uniform(*category.depth)
+    height = rng.uniform(*category.height)
+    if category.shape == "cylinder":
+        depth = width
+    margin = 0.08
+    if category.against_wall:
+        side = int(rng.integers(4))  # 0: wall at y0, 1: at y1, 2: at x0, 3: at x1
+        along_x = side < 2
+        w, d = (width, depth) if along_x else (depth, width)
+        if along_x:
+            x = rng.uniform(room.x0 + margin, room.x1 - margin - w)
+            y = room.y0 + margin if side == 0 else room.y1 - margin - d
+        else:
+            y = rng.uniform(room.y0 + margin, room.y1 - margin - d)
+            x = room.x0 + margin if side == 2 else room.x1 - margin - w
+    else:
+        w, d = (width, depth) if rng.random() < 0.5 else (depth, width)
+        x = rng.uniform(room.x0 + 0.7, room.x1 - 0.7 - w) if room.width > w + 1.4 else None
+        y = rng.uniform(room.y0 + 0.7, room.y1 - 0.7 - d) if room.depth > d + 1.4 else None
+        if x is None or y is None:
+            return None
+    x0, y0, x1, y1 = x, y, x + w, y + d
+    if x0 < room.x0 or y0 < room.y0 or x1 > room.x1 or y1 > room.y1:
+        return None
+    for other in objects:
+        if (x0 - FURNITURE_CLEARANCE < other.x1 and other.x0 < x1 + FURNITURE_CLEARANCE
+                and y0 - FURNITURE_CLEARANCE < other.y1 and other.y0 < y1 + FURNITURE_CLEARANCE):  # fmt: skip
+            return None
+    for door in layout.doors:
+        nearest = np.clip([door.x, door.y], [x0, y0], [x1, y1])
+        if np.hypot(nearest[0] - door.x, nearest[1] - door.y) < DOOR_KEEP_OUT:
+            return None
+    colour = str(rng.choice(list(COLOURS)))
+    return SceneObject(len(objects), category.name, colour, x0, y0, x1, y1, height, room.index)
+
+
+def _furniture_boxes(obj: SceneObject, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The boxes of one piece: backed pieces are a seat plus a back strip on one side."""
+    category = CATEGORY_BY_NAME[obj.category]
+    full = (np.array([obj.x0, obj.y0, 0.0]), np.array([obj.x1, obj.y1, obj.height]))
+    if category.shape != "backed":
+        return [full]
+    seat = (np.array([obj.x0, obj.y0, 0.0]), np.array([obj.x1, obj.y1, category.seat_height]))
+    thickness = 0.15 if obj.category != "chair" else 0.08
+    side = int(rng.integers(4))
+    lo, hi = full[0].copy(), full[1].copy()
+    if side == 0:
+        hi[1] = lo[1] + thickness
+    elif side == 1:
+        lo[1] = hi[1] - thickness
+    elif side == 2:
+        hi[0] = lo[0] + thickness
+    else:
+        lo[0] = hi[0] - thickness
+    return [seat, (lo, hi)]
+
+
+def _static_primitives(layout: Layout, objects: list[SceneObject], rng: np.random.Generator,
+                       instance_classes: dict[int, str]) -> Primitives:  # fmt: skip
+    box_min, box_max, box_colour, box_pattern, box_instance = [], [], [], [], []
+    cyl_center, cyl_radius, cyl_z, cyl_colour, cyl_pattern, cyl_instance = [], [], [], [], [], []
+    wall_colour = np.array(rng.uniform(0.72, 0.9, 3))
+    for index, wall in enumerate(layout.walls):
+        lo, hi = wall.box()
+        box_min.append(lo)
+        box_max.append(hi)
+        box_colour.append(wall_colour)
+        box_pattern.append(0)
+        instance_classes[index] = "wall"
+        box_instance.append(index)
+    base = len(layout.walls)
+    for obj in objects:
+        instance = base + obj.index
+        instance_classes[instance] = "furniture"
+        colour = np.array(COLOURS[obj.colour])
+        pattern = 1 + obj.index % 3
+        if CATEGORY_BY_NAME[obj.category].shape == "cylinder":
+            cyl_center.append(obj.center)
+            cyl_radius.append(float(obj.half_size.min()))
+            cyl_z.append((0.0, obj.height))
+            cyl_colour.append(colour)
+            cyl_pattern.append(pattern)
+            cyl_instance.append(instance)
+            continue
+        for lo, hi in _furniture_boxes(obj, rng):
+            box_min.append(lo)
+            box_max.append(hi)
+            box_colour.append(colour)
+            box_pattern.append(pattern)
+            box_instance.append(instance)
+    return Primitives(
+        np.array(box_min, dtype=np.float64), np.array(box_max, dtype=np.float64), np.array(box_colour),
+        np.array(box_pattern, dtype=np.int64), np.array(box_instance, dtype=np.int64),
+        np.array(cyl_center, dtype=np.float64).reshape(-1, 2), np.array(cyl_radius, dtype=np.float64),
+        np.array(cyl_z, dtype=np.float64).reshape(-1, 2), np.array(cyl_colour).reshape(-1, 3),
+        np.array(cyl_pattern, dtype=np.int64), np.array(cyl_instance, dtype=np.int64),
+    )  # fmt: skip
+
+
+def generate_scene(seed: int, num_pedestrians: tuple[int, int] = (1, 4), timesteps: int = 8) -> Scene:
+    """A furnished house with moving pedestrians, deterministic from ``seed``."""
+    rng = np.random.default_rng(seed)
+    layout = generate_layout(rng)
+    objects = _place_furniture(layout, rng)
+    instance_classes: dict[int, str] = {}
+    static = _static_primitives(layout, objects, rng, instance_classes)
+    floor_colours = rng.uniform(0.35, 0.75, (len(layout.rooms), 3)) * np.array([1.0, 0.85, 0.7])
+    scene = Scene(seed, layout, objects, [], static, instance_classes, floor_colours)
+    from beacon.sim.procedural.pedestrians import simulate_pedestrians
+
+    count = int(rng.integers(num_pedestrians[0], num_pedestrians[1] + 1))
+    scene.pedestrians = simulate_pedestrians(scene, count, timesteps, rng)
+    for person in scene.pedestrians:
+        scene.instance_classes[scene._pedestrian_instance(person.index)] = "pedestrian"
+    return scene
+
+
+def clothing(rng: np.random.Generator) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Two different clothing colours (legs, torso)."""
+    first, second = rng.choice(len(CLOTHING), 2, replace=False)
+    return CLOTHING[int(first)], CLOTHING[int(second)]
+
+
+__all__ = ["AGENT_RADIUS", "WALL_HEIGHT", "Primitives", "Scene", "SceneObject", "generate_scene"]
