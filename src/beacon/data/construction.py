@@ -1,0 +1,239 @@
+"""The paper's data construction (§V-A), written against the simulator protocol and nothing else.
+
+For one group of episodes sharing a start pose: render the 4 views once; for each episode apply the filters
+(target outside ±extent, target needing exploration beyond the local area — approximated by a horizontal ray
+cast at ``ray_height_m`` against static structure — and height changes over 0.5 m), flag occlusion by the
+depth-consistency test, build the geodesic region supervision R(p*) on a traversability estimate aggregated from
+depth rendered along the episodes' windows of poses near their targets (``region_source="oracle"`` uses the
+simulator's map instead), and derive the Stage-1 answer. The oracle traversable map is kept for metrics.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from scipy.ndimage import binary_dilation
+
+from beacon.data.stage1 import answer
+from beacon.geometry import BEVGrid, geodesic_distance, project_points, unproject_depth
+from beacon.sim.protocol import Episode, Observation, Pose, Simulator
+
+OCCLUDER_CLASSES = ("wall", "furniture", "pedestrian")
+
+
+@dataclass(frozen=True)
+class ConstructionConfig:
+    """Knobs of the construction pipeline (defaults follow the paper where it gives a number)."""
+
+    grid: BEVGrid = BEVGrid(6.4, 0.2)
+    region_radius_m: float = 1.0
+    region_source: str = "estimate"  # "estimate" (depth along the window) or "oracle"
+    occlusion_margin_m: float = 0.1
+    max_height_change_m: float = 0.5
+    exploration_margin_m: float = 0.3
+    ray_height_m: float = 2.2
+    window_image_size: int = 24
+    floor_tolerance_m: float = 0.1
+    obstacle_max_height_m: float = 1.9
+    agent_radius_m: float = 0.18
+    snap_radius_m: float = 0.5
+    d_range_m: float = 2.4
+
+    def __post_init__(self) -> None:
+        if self.region_source not in ("estimate", "oracle"):
+            raise ValueError(f"region_source must be 'estimate' or 'oracle', got {self.region_source!r}")
+
+
+@dataclass
+class ConstructedObservation:
+    """One observation with its instruction records, their region masks and the oracle traversable map."""
+
+    observation: Observation
+    traversable: np.ndarray
+    records: list[dict]
+    region_masks: list[np.ndarray]
+    pedestrians_visible: int
+
+
+def _depth_at(depth: np.ndarray, u: float, v: float) -> float:
+    """Bilinear z-depth at continuous image coordinates (u, v) of one view (H, W); invalid (0) pixels count as
+    infinitely far. Interpolating matters at a distance, where one pixel of grazing floor spans decimetres."""
+    height, width = depth.shape
+    x, y = u - 0.5, v - 0.5  # pixel centres sit at integer + 0.5
+    c0, r0 = math.floor(x), math.floor(y)
+    fx, fy = x - c0, y - r0
+    total = 0.0
+    for dr, dc, weight in ((0, 0, (1 - fy) * (1 - fx)), (0, 1, (1 - fy) * fx), (1, 0, fy * (1 - fx)), (1, 1, fy * fx)):
+        r, c = min(max(r0 + dr, 0), height - 1), min(max(c0 + dc, 0), width - 1)
+        value = float(depth[r, c])
+        if weight > 0 and value <= 0:
+            return math.inf
+        total += weight * value
+    return total
+
+
+def occlusion_test(target_xy: np.ndarray, observation: Observation, margin_m: float = 0.1) -> tuple[bool, str]:
+    """Depth-consistency occlusion flag of a floor-level agent-frame target, and its cause.
+
+    The target is visible in a view when it projects inside the image in front of the camera with projected depth
+    ≤ rendered depth + margin, the rendered depth read bilinearly at the projection (invalid depth hides
+    nothing); occluded when visible in no view. Cause: the class of what the first view with the target in its
+    field of view sees at that pixel ("wall", "furniture", "pedestrian", "other"); "out_of_view" when no view has
+    it in its field of view; "" when visible.
+    """
+    point = torch.tensor([[float(target_xy[0]), float(target_xy[1]), 0.0]], dtype=torch.float64)
+    uv, z = project_points(point, torch.as_tensor(observation.intrinsics), torch.as_tensor(observation.cam_to_agent))
+    views, height, width = observation.depth.shape
+    cause = "out_of_view"
+    for v in range(views):
+        u, row = float(uv[v, 0, 0]), float(uv[v, 0, 1])
+        if float(z[v, 0]) <= 1e-6 or not (0 <= u < width and 0 <= row < height):
+            continue
+        if float(z[v, 0]) <= _depth_at(observation.depth[v], u, row) + margin_m:
+            return False, ""
+        if cause == "out_of_view":
+            instance = observation.instance[v, int(row), int(u)] if observation.instance is not None else -1
+            seen = observation.instance_classes.get(int(instance), "other")
+            cause = seen if seen in OCCLUDER_CLASSES else "other"
+    return True, cause
+
+
+def _to_reference(points: np.ndarray, pose: Pose, reference: Pose) -> np.ndarray:
+    """Agent-frame xy at ``pose`` -> agent-frame xy at ``reference``."""
+    return reference.world_to_agent(pose.agent_to_world(points))
+
+
+def traversability_estimate(views: list[tuple[Observation, Pose]], reference: Pose, config: ConstructionConfig) -> np.ndarray:
+    """(G, G) bool: floor seen by some depth pixel and not within the agent radius of a seen obstacle, in the
+    agent frame of ``reference``; aggregated over observations at several poses."""
+    grid = config.grid
+    free = np.zeros(grid.size * grid.size, dtype=bool)
+    blocked = np.zeros(grid.size * grid.size, dtype=bool)
+    for observation, pose in views:
+        depth = torch.as_tensor(observation.depth)
+        points = unproject_depth(depth, torch.as_tensor(observation.intrinsics), torch.as_tensor(observation.cam_to_agent))
+        points = points[depth > 0].numpy().astype(np.float64)
+        xy = _to_reference(points[:, :2], pose, reference)
+        flat, valid = grid.flat_index(torch.from_numpy(xy))
+        flat, valid = flat.numpy(), valid.numpy()
+        on_floor = np.abs(points[:, 2]) <= config.floor_tolerance_m
+        obstacle = (points[:, 2] > config.floor_tolerance_m) & (points[:, 2] <= config.obstacle_max_height_m)
+        free[flat[valid & on_floor]] = True
+        blocked[flat[valid & obstacle]] = True
+    radius = math.ceil(config.agent_radius_m / grid.cell_m - 1e-9)
+    offsets = np.arange(-radius, radius + 1)
+    disk = (offsets[:, None] ** 2 + offsets[None, :] ** 2) <= radius**2
+    blocked_grid = binary_dilation(blocked.reshape(grid.size, grid.size), structure=disk)
+    return free.reshape(grid.size, grid.size) & ~blocked_grid
+
+
+def snap_to_traversable(traversable: np.ndarray, cell: tuple[int, int], max_cells: float) -> tuple[int, int] | None:
+    """The traversable cell nearest to ``cell`` (itself if traversable), within ``max_cells``; None if none."""
+    if traversable[cell]:
+        return cell
+    candidates = np.argwhere(traversable)
+    if len(candidates) == 0:
+        return None
+    distances = np.linalg.norm(candidates - np.array(cell), axis=1)
+    best = int(np.argmin(distances))
+    return tuple(int(c) for c in candidates[best]) if distances[best] <= max_cells else None
+
+
+def region_mask(traversable: np.ndarray, target_xy: np.ndarray, grid: BEVGrid, radius_m: float,
+                snap_radius_m: float = 0.5) -> np.ndarray | None:  # fmt: skip
+    """R(p*): cells within geodesic ``radius_m`` of the target's cell on ``traversable`` (the target snapped to the
+    nearest traversable cell within ``snap_radius_m``); None when no traversable cell is near the target."""
+    cell = tuple(int(c) for c in grid.xy_to_cell(torch.as_tensor(target_xy, dtype=torch.float64)))
+    if not bool(grid.cell_in_bounds(torch.tensor(cell))):
+        return None
+    source = snap_to_traversable(traversable, cell, snap_radius_m / grid.cell_m)
+    if source is None:
+        return None
+    distance = geodesic_distance(traversable, np.array(source), grid.cell_m).numpy()
+    return distance <= radius_m + 1e-6
+
+
+def rejection_reason(sim: Simulator, episode: Episode, config: ConstructionConfig) -> str | None:
+    """Why the paper's filters drop an episode, or None if it passes."""
+    start, target = episode.start, np.asarray(episode.target_xy, dtype=np.float64)
+    local = start.world_to_agent(target)
+    if not bool(config.grid.in_bounds(torch.as_tensor(local))):
+        return "outside_extent"
+    start_height = sim.floor_height(episode.scene_id, (start.x, start.y))
+    if abs(sim.floor_height(episode.scene_id, tuple(target)) - start_height) > config.max_height_change_m:
+        return "height_change"
+    offset = target - np.array([start.x, start.y])
+    distance = float(np.linalg.norm(offset))
+    angle = math.atan2(offset[1], offset[0])
+    wall = sim.horizontal_ray_distance(episode.scene_id, (start.x, start.y), angle, start_height + config.ray_height_m)
+    if wall < distance - config.exploration_margin_m:
+        return "needs_exploration"
+    return None
+
+
+def construct_observation(sim: Simulator, group: list[Episode], config: ConstructionConfig,
+                          image_size: int | None = None) -> tuple[ConstructedObservation | None, Counter]:  # fmt: skip
+    """Build the records of one group of episodes sharing a start pose and timestep.
+
+    Returns the observation (None when every episode was dropped) and the count of dropped episodes by reason.
+    """
+    rejected: Counter = Counter()
+    kept = []
+    for episode in group:
+        reason = rejection_reason(sim, episode, config)
+        if reason is None:
+            kept.append(episode)
+        else:
+            rejected[reason] += 1
+    if not kept:
+        return None, rejected
+    first = kept[0]
+    start, scene_id, timestep = first.start, first.scene_id, first.timestep
+    observation = sim.render(scene_id, start, timestep, image_size)
+    oracle = sim.traversable_map(scene_id, start, config.grid)
+    if config.region_source == "oracle":
+        supervision = oracle
+    else:
+        window = [(observation, start)]
+        for episode in kept:
+            for pose, step in episode.window:
+                window.append((sim.render(scene_id, pose, step, config.window_image_size), pose))
+        supervision = traversability_estimate(window, start, config)
+
+    records, masks = [], []
+    for k, episode in enumerate(kept):
+        target = start.world_to_agent(np.asarray(episode.target_xy, dtype=np.float64))
+        mask = region_mask(supervision, target, config.grid, config.region_radius_m, config.snap_radius_m)
+        if mask is None or not mask.any():
+            rejected["no_region"] += 1
+            continue
+        occluded, cause = occlusion_test(target, observation, config.occlusion_margin_m)
+        counterfactual = episode.meta.get("counterfactual")
+        if counterfactual is not None:
+            swapped = start.world_to_agent(np.asarray(counterfactual["target_xy"], dtype=np.float64))
+            counterfactual = {**counterfactual, "target_xy": swapped.tolist(),
+                              "stage1_answer": answer(swapped, config.d_range_m)}  # fmt: skip
+        records.append({
+            "instruction": episode.instruction,
+            "target_xy": target.tolist(),
+            "distance_m": float(np.linalg.norm(target)),
+            "occluded": occluded,
+            "occlusion_cause": cause,
+            "stage1_answer": answer(target, config.d_range_m),
+            "family": episode.meta.get("family", "unknown"),
+            "relation": episode.meta.get("relation", "unknown"),
+            "template_id": episode.meta.get("template_id", ""),
+            "referred": episode.meta.get("referred", []),
+            "counterfactual": counterfactual,
+            "index_in_observation": k,
+        })  # fmt: skip
+        masks.append(mask)
+    if not records:
+        return None, rejected
+    visible = {int(i) for i in np.unique(observation.instance)} if observation.instance is not None else set()
+    pedestrians = sum(observation.instance_classes.get(i) == "pedestrian" for i in visible)
+    return ConstructedObservation(observation, oracle, records, masks, pedestrians), rejected
