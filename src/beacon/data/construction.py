@@ -56,7 +56,7 @@ class ConstructedObservation:
     traversable: np.ndarray
     records: list[dict]
     region_masks: list[np.ndarray]
-    pedestrians_visible: int
+    pedestrians_xy: list[list[float]]
 
 
 def _depth_at(depth: np.ndarray, u: float, v: float) -> float:
@@ -234,6 +234,19 @@ def construct_observation(sim: Simulator, group: list[Episode], config: Construc
         masks.append(mask)
     if not records:
         return None, rejected
-    visible = {int(i) for i in np.unique(observation.instance)} if observation.instance is not None else set()
-    pedestrians = sum(observation.instance_classes.get(i) == "pedestrian" for i in visible)
-    return ConstructedObservation(observation, oracle, records, masks, pedestrians), rejected
+    return ConstructedObservation(observation, oracle, records, masks, visible_pedestrians(observation)), rejected
+
+
+def visible_pedestrians(observation: Observation) -> list[list[float]]:
+    """Agent-frame floor positions (mean xy of their pixels' 3D points) of the pedestrians seen in any view."""
+    if observation.instance is None:
+        return []
+    depth = torch.as_tensor(observation.depth)
+    points = unproject_depth(depth, torch.as_tensor(observation.intrinsics), torch.as_tensor(observation.cam_to_agent))
+    positions = []
+    for instance in np.unique(observation.instance):
+        if observation.instance_classes.get(int(instance)) != "pedestrian":
+            continue
+        mask = torch.as_tensor(observation.instance == instance) & (depth > 0)
+        positions.append(points[mask][:, :2].mean(dim=0).tolist())
+    return positions

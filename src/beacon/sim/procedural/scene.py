@@ -183,6 +183,8 @@ def _try_place(
         side = int(rng.integers(4))  # 0: wall at y0, 1: at y1, 2: at x0, 3: at x1
         along_x = side < 2
         w, d = (width, depth) if along_x else (depth, width)
+        if w + 2 * margin > room.width or d + 2 * margin > room.depth:
+            return None
         if along_x:
             x = rng.uniform(room.x0 + margin, room.x1 - margin - w)
             y = room.y0 + margin if side == 0 else room.y1 - margin - d

@@ -25,6 +25,8 @@ MIN_TARGET_DISTANCE = 1.8
 # Targets are kept only where a horizontal ray at this height (above furniture) reaches them: same room or
 # through a doorway, never behind a wall (the pipeline's "needs exploration" filter uses the same test).
 LOCAL_RAY_HEIGHT = 2.2
+# A scene stops producing observations after this many start poses in a row gave too few instructions.
+MAX_FAILED_STARTS = 40
 # How often each relation is tried (accepted shares differ: landmark relations fail more often). "behind" and
 # "past" are tried most because they are what occlusion is about.
 RELATION_WEIGHTS = {
@@ -107,18 +109,16 @@ class ProceduralSimulator:
         split = scene_id.split("-")[0]
         scene, _, free = self._get(scene_id)
         rng = np.random.default_rng(scene_seed(self.seed + 1, scene_id))
-        produced = 0
-        for _attempt in range(self.observations_per_scene[split] * 6):
-            if produced == self.observations_per_scene[split]:
-                break
+        produced, failures = 0, 0
+        while produced < self.observations_per_scene[split] and failures < MAX_FAILED_STARTS:
             timestep = int(rng.integers(0, self.timesteps - 3))
             start = self._sample_start(scene, free, timestep, rng)
-            if start is None:
-                continue
-            group = self._instructions(scene_id, scene, free, start, timestep, rng)
+            group = [] if start is None else self._instructions(scene_id, scene, free, start, timestep, rng)
             if len(group) >= max(2, self.instructions_per_observation // 2):
-                produced += 1
+                produced, failures = produced + 1, 0
                 yield group
+            else:
+                failures += 1
 
     # ---- internals -----------------------------------------------------------------------------------------
     def scene(self, scene_id: str) -> Scene:
@@ -193,10 +193,11 @@ class ProceduralSimulator:
             swap = candidate.counterfactual
             if swap is not None and not self._reachable_by_sight(scene_id, position, np.array(swap["target_xy"])):
                 continue
+            if swap is not None:
+                swap = {**swap, "referred": [scene.objects[i].name for i in swap["referred"]]}
             meta = {
                 "family": candidate.family, "relation": candidate.relation, "template_id": candidate.template_id,
-                "referred": [scene.objects[i].name for i in candidate.referred],
-                "counterfactual": candidate.counterfactual,
+                "referred": [scene.objects[i].name for i in candidate.referred], "counterfactual": swap,
             }  # fmt: skip
             window = self._window(free, position, candidate.target_xy, timestep)
             chosen.append(Episode(scene_id, start, candidate.instruction, tuple(map(float, candidate.target_xy)),

@@ -1,0 +1,86 @@
+"""The LightningDataModule: batches in the DESIGN §3 layout, with a tokenisation hook for the VLM.
+
+Batch (dict): ``rgb`` uint8 (B, V, 3, H, W); ``depth`` float32 (B, V, H, W) (0 = invalid); ``intrinsics``
+(B, V, 3, 3); ``cam_to_agent`` (B, V, 4, 4); ``target_xy`` (B, 2); ``region_mask`` and ``traversable`` bool
+(B, G, G); ``occluded`` bool (B,); ``input_ids`` / ``attention_mask`` from the tokeniser when one is given;
+lists of str ``instruction``, ``stage1_answer``, ``sample_id``, ``scene_id``, ``family``, ``relation``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from beacon.data.store import MANIFEST, open_split
+
+TENSOR_KEYS = ("depth", "intrinsics", "cam_to_agent", "target_xy", "region_mask", "traversable")
+TEXT_KEYS = ("instruction", "stage1_answer", "sample_id", "scene_id", "family", "relation")
+Tokenize = Callable[[list[str]], dict[str, torch.Tensor]]
+
+
+def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> dict[str, Any]:
+    """Stack samples from :func:`beacon.data.open_split` into one batch (see the module docstring)."""
+    batch: dict[str, Any] = {
+        "rgb": torch.from_numpy(np.stack([s["rgb"] for s in samples])).permute(0, 1, 4, 2, 3).contiguous(),
+        "occluded": torch.tensor([s["occluded"] for s in samples], dtype=torch.bool),
+    }
+    for key in TENSOR_KEYS:
+        batch[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
+    for key in TEXT_KEYS:
+        batch[key] = [s[key] for s in samples]
+    if tokenize is not None:
+        batch.update(tokenize(batch["instruction"]))
+    return batch
+
+
+class BeaconDataModule(L.LightningDataModule):
+    """Train and val loaders over a built dataset; builds the dataset first when it is missing (and says so).
+
+    ``build_config`` is the ``data`` config to build from (required when ``build_if_missing`` may trigger);
+    ``tokenize`` maps a list of instructions to ``input_ids`` / ``attention_mask`` tensors.
+    """
+
+    def __init__(self, root: str, batch_size: int = 16, num_workers: int = 1, build_if_missing: bool = True,
+                 build_config: Any = None, tokenize: Tokenize | None = None) -> None:  # fmt: skip
+        super().__init__()
+        self.root = Path(root)
+        self.batch_size = batch_size
+        self.num_workers = num_workers
+        self.build_if_missing = build_if_missing
+        self.build_config = build_config
+        self.tokenize = tokenize
+        self.splits: dict[str, Any] = {}
+
+    def prepare_data(self) -> None:
+        if (self.root / MANIFEST).is_file():
+            return
+        if not self.build_if_missing or self.build_config is None:
+            raise FileNotFoundError(f"no dataset at {self.root}; build it with `python -m beacon.data.build`")
+        print(f"beacon: no dataset at {self.root} — building it now (python -m beacon.data.build)")
+        from beacon.data.build import build
+
+        build(self.build_config)
+
+    def setup(self, stage: str | None = None) -> None:
+        for split in ("train", "val"):
+            if split not in self.splits:
+                self.splits[split] = open_split(self.root, split)
+
+    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+        return DataLoader(
+            self.splits[split], batch_size=self.batch_size, shuffle=shuffle, num_workers=self.num_workers,
+            collate_fn=partial(collate, tokenize=self.tokenize), persistent_workers=self.num_workers > 0,
+        )  # fmt: skip
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", shuffle=False)

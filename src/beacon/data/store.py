@@ -1,0 +1,171 @@
+"""The dataset store: litdata chunks per split, and a manifest with counts, config and per-chunk checksums.
+
+Layout of a dataset root::
+
+    manifest.json          generator version, config and its hash, seeds, counts, per-chunk sha256, observations
+    train/index.json       litdata's index (chunk list and data format)
+    train/chunk-*.bin      litdata chunks: one item per observation (four views + its instruction records)
+    val/...
+
+One item holds an observation once, with every instruction record that refers to it (a JSON string) and their
+region masks; :func:`open_split` flattens them to one sample per instruction. Depth is stored as uint16
+millimetres (0 = invalid) and decoded to float32 metres. Only litdata's numeric and string formats are
+accepted on read — a split whose index declares any other format (pickle, say) is refused before any chunk is
+opened, and every chunk is checked against its manifest checksum the first time it is read.
+"""
+
+from __future__ import annotations
+
+import bisect
+import hashlib
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+MANIFEST = "manifest.json"
+SCHEMA_VERSION = 1
+SAFE_FORMATS = ("str", "int", "float", "bool", "numpy", "no_header_numpy")
+
+
+class DatasetError(RuntimeError):
+    """A dataset that is missing, incomplete, corrupted or unsafe to read."""
+
+
+def sha256_file(path: Path, block: int = 1 << 22) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        while chunk := handle.read(block):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def read_manifest(root: str | Path) -> dict[str, Any]:
+    path = Path(root) / MANIFEST
+    if not path.is_file():
+        raise DatasetError(f"no dataset at {root}: {MANIFEST} is missing (build it with `python -m beacon.data.build`)")
+    return json.loads(path.read_text())
+
+
+def encode_item(observation_id: str, scene_id: str, constructed, rejected: dict[str, int]) -> dict[str, Any]:
+    """One store item from a :class:`beacon.data.construction.ConstructedObservation`."""
+    obs = constructed.observation
+    depth_mm = np.clip(np.round(np.nan_to_num(obs.depth, nan=0.0, posinf=0.0) * 1000.0), 0, 65535).astype(np.uint16)
+    meta = {"records": constructed.records, "rejected": rejected, "pedestrians_xy": constructed.pedestrians_xy}
+    return {
+        "observation_id": observation_id,
+        "scene_id": scene_id,
+        "rgb": np.ascontiguousarray(obs.rgb, dtype=np.uint8),
+        "depth_mm": depth_mm,
+        "intrinsics": obs.intrinsics.astype(np.float32),
+        "cam_to_agent": obs.cam_to_agent.astype(np.float32),
+        "traversable": constructed.traversable.astype(np.uint8),
+        "region_masks": np.stack(constructed.region_masks).astype(np.uint8),
+        "meta": json.dumps(meta),
+    }
+
+
+def _check_formats(split_dir: Path) -> None:
+    index = split_dir / "index.json"
+    if not index.is_file():
+        raise DatasetError(f"{index} is missing: the split was not built completely")
+    formats = json.loads(index.read_text())["config"]["data_format"]
+    unsafe = [f for f in formats if f.split(":")[0] not in SAFE_FORMATS]
+    if unsafe:
+        raise DatasetError(f"{index} declares data formats {unsafe}; beacon reads only {SAFE_FORMATS} (no pickle)")
+
+
+class SplitDataset(Sequence):
+    """Random access to the flat samples (one per instruction) of a built split; values are numpy arrays."""
+
+    def __init__(self, root: str | Path, split: str) -> None:
+        from litdata import StreamingDataset
+
+        self.root = Path(root)
+        self.split = split
+        manifest = read_manifest(self.root)
+        if split not in manifest["splits"]:
+            raise DatasetError(f"split {split!r} is not in {self.root}; available: {sorted(manifest['splits'])}")
+        self.info = manifest["splits"][split]
+        self.grid = manifest["config"]["grid"]
+        split_dir = self.root / split
+        _check_formats(split_dir)
+        self._items = StreamingDataset(str(split_dir))
+        counts = [o["records"] for o in self.info["observations"]]
+        if len(counts) != len(self._items):
+            raise DatasetError(f"{split_dir}: the manifest lists {len(counts)} observations, the index {len(self._items)}")
+        self._starts = np.concatenate([[0], np.cumsum(counts)]).tolist()
+        chunk_sizes = [c["items"] for c in self.info["chunks"]]
+        self._chunk_starts = np.concatenate([[0], np.cumsum(chunk_sizes)]).tolist()
+        self._verified: set[int] = set()
+        self._cached: tuple[int, dict] | None = None
+
+    def __len__(self) -> int:
+        return self._starts[-1]
+
+    def locate(self, index: int) -> tuple[int, int]:
+        """Flat sample index -> (observation index, record index within it)."""
+        if not 0 <= index < len(self):
+            raise IndexError(f"sample {index} out of range for {len(self)} samples")
+        observation = bisect.bisect_right(self._starts, index) - 1
+        return observation, index - self._starts[observation]
+
+    def observation(self, index: int) -> dict:
+        """The raw item of observation ``index`` (decoded once and cached for consecutive samples)."""
+        if self._cached is not None and self._cached[0] == index:
+            return self._cached[1]
+        self._verify_chunk(index)
+        item = self._items[index]
+        item["meta"] = json.loads(item["meta"])
+        self._cached = (index, item)
+        return item
+
+    def _verify_chunk(self, observation: int) -> None:
+        chunk = bisect.bisect_right(self._chunk_starts, observation) - 1
+        if chunk in self._verified:
+            return
+        entry = self.info["chunks"][chunk]
+        path = self.root / self.split / entry["file"]
+        if not path.is_file() or sha256_file(path) != entry["sha256"]:
+            sample = self.info["observations"][observation]["observation_id"]
+            raise DatasetError(f"corrupted or missing chunk {path} (needed for observation {sample}); "
+                               f"run `python -m beacon.data.verify data.root={self.root}`")  # fmt: skip
+        self._verified.add(chunk)
+
+    def __getitem__(self, index: int) -> dict[str, Any]:  # type: ignore[override]
+        observation, k = self.locate(int(index))
+        item = self.observation(observation)
+        record = item["meta"]["records"][k]
+        return {
+            "rgb": item["rgb"],
+            "depth": item["depth_mm"].astype(np.float32) / 1000.0,
+            "intrinsics": item["intrinsics"],
+            "cam_to_agent": item["cam_to_agent"],
+            "instruction": record["instruction"],
+            "stage1_answer": record["stage1_answer"],
+            "target_xy": np.asarray(record["target_xy"], dtype=np.float32),
+            "traversable": item["traversable"].astype(bool),
+            "region_mask": item["region_masks"][k].astype(bool),
+            "occluded": bool(record["occluded"]),
+            "scene_id": item["scene_id"],
+            "sample_id": f"{item['observation_id']}-{record['index_in_observation']}",
+            "grid_extent_m": float(self.grid["extent_m"]),
+            "grid_cell_m": float(self.grid["cell_m"]),
+            "family": record["family"],
+            "relation": record["relation"],
+            "occlusion_cause": record["occlusion_cause"],
+            "counterfactual": record["counterfactual"],
+            "pedestrians_xy": np.asarray(item["meta"]["pedestrians_xy"], dtype=np.float32).reshape(-1, 2),
+        }
+
+    def records(self) -> list[dict]:
+        """Every instruction record with its observation's ids, from the manifest (no chunk is read)."""
+        return [dict(r, scene_id=o["scene_id"], observation_id=o["observation_id"])
+                for o in self.info["observations"] for r in o["summary"]]  # fmt: skip
+
+
+def open_split(root: str | Path, split: str) -> SplitDataset:
+    """The samples of ``split`` under ``root`` as a random-access sequence of dicts with numpy values."""
+    return SplitDataset(root, split)

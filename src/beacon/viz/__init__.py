@@ -1,0 +1,1 @@
+"""Pictures: BEV maps and views with points projected (used by the data, evaluation and prediction tools)."""

@@ -1,0 +1,118 @@
+"""The construction pipeline's pieces against hand-made observations and a fake simulator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from beacon.data.construction import (
+    ConstructionConfig,
+    occlusion_test,
+    region_mask,
+    rejection_reason,
+    traversability_estimate,
+)
+from beacon.geometry import BEVGrid, rig
+from beacon.sim.protocol import Episode, Observation, Pose
+from tests.geometry.test_geodesic import naive_dijkstra
+
+SIZE = 64
+
+
+def wall_observation(wall_x: float) -> Observation:
+    """A front camera at 1.25 m over a floor, facing a wall at x = wall_x; z-depth rendered by hand per pixel."""
+    intrinsics, cam_to_agent = rig(num_views=1, height_m=1.25, size=(SIZE, SIZE))
+    f = SIZE / 2
+    depth = np.zeros((1, SIZE, SIZE), dtype=np.float32)
+    instance = np.zeros((1, SIZE, SIZE), dtype=np.int32)
+    for v in range(SIZE):
+        down = (v + 0.5 - f) / f  # camera y per unit z: the ray drops `down` metres per metre forward
+        floor = 1.25 / down if down > 0 else math.inf
+        if floor < wall_x:
+            depth[0, v, :], instance[0, v, :] = floor, -2
+        else:
+            depth[0, v, :], instance[0, v, :] = wall_x, 7
+    return Observation(np.zeros((1, SIZE, SIZE, 3), np.uint8), depth, intrinsics.numpy(), cam_to_agent.numpy(),
+                       instance, {7: "wall", -2: "floor"})  # fmt: skip
+
+
+def test_occlusion_by_depth_consistency() -> None:
+    observation = wall_observation(4.0)
+    assert occlusion_test(np.array([2.5, 0.0]), observation) == (False, "")  # on the visible floor
+    assert occlusion_test(np.array([3.95, 0.0]), observation) == (False, "")  # within the 0.1 m margin
+    assert occlusion_test(np.array([5.0, 0.0]), observation) == (True, "wall")  # behind the wall
+    assert occlusion_test(np.array([-3.0, 0.0]), observation) == (True, "out_of_view")  # behind the camera
+    assert occlusion_test(np.array([0.5, 0.0]), observation) == (True, "out_of_view")  # below the field of view
+
+
+def test_invalid_depth_hides_nothing() -> None:
+    observation = wall_observation(4.0)
+    observation.depth[:] = 0.0
+    assert occlusion_test(np.array([5.0, 0.0]), observation) == (False, "")
+
+
+class FakeSimulator:
+    """Flat floor; a wall along x = 3 from y = −1 to y = 1; a step up of 0.6 m for y > 4."""
+
+    def floor_height(self, scene_id, xy):
+        return 0.6 if xy[1] > 4 else 0.0
+
+    def horizontal_ray_distance(self, scene_id, origin_xy, angle, height):
+        dx, dy = math.cos(angle), math.sin(angle)
+        if dx <= 1e-9:
+            return math.inf
+        t = (3.0 - origin_xy[0]) / dx
+        return t if t > 0 and abs(origin_xy[1] + t * dy) <= 1.0 else math.inf
+
+
+@pytest.mark.parametrize(
+    ("target", "reason"),
+    [((2.0, 0.0), None), ((5.0, 0.0), "needs_exploration"), ((5.0, 3.0), None), ((1.0, 5.0), "height_change"),
+     ((7.0, 0.0), "outside_extent"), ((0.0, -6.5), "outside_extent")],
+)  # fmt: skip
+def test_filters(target, reason) -> None:
+    episode = Episode("s", Pose(0.0, 0.0, 0.0), "go", target)
+    assert rejection_reason(FakeSimulator(), episode, ConstructionConfig(grid=BEVGrid(6.4, 0.2))) == reason
+
+
+def test_region_is_the_geodesic_ball_of_radius_r() -> None:
+    grid = BEVGrid(3.2, 0.2)
+    rng = np.random.default_rng(3)
+    traversable = rng.random((grid.size, grid.size)) > 0.2
+    target = np.array([0.3, -0.5])
+    mask = region_mask(traversable, target, grid, 1.0)
+    i = math.ceil((grid.extent_m - target[0]) / grid.cell_m) - 1
+    j = math.ceil((grid.extent_m - target[1]) / grid.cell_m) - 1
+    traversable[i, j] = True  # make the check independent of snapping
+    expected = naive_dijkstra(traversable, (i, j), grid.cell_m) <= 1.0 + 1e-9
+    assert np.array_equal(region_mask(traversable, target, grid, 1.0), expected)
+    assert mask is not None and mask.any()
+
+
+def test_region_snaps_to_a_nearby_traversable_cell_or_gives_up() -> None:
+    grid = BEVGrid(1.0, 0.25)
+    traversable = np.zeros((8, 8), dtype=bool)
+    traversable[3, 5] = True
+    assert region_mask(traversable, np.array([0.1, 0.1]), grid, 1.0, snap_radius_m=0.5)[3, 5]
+    assert region_mask(traversable, np.array([0.9, 0.9]), grid, 1.0, snap_radius_m=0.3) is None
+
+
+def test_traversability_estimate_from_a_wall_view() -> None:
+    grid = BEVGrid(6.4, 0.2)
+    observation = wall_observation(2.0)  # near enough for floor points every few centimetres up to the wall
+    config = ConstructionConfig(grid=grid)
+    column = grid.size // 2  # cell centre y = −0.1
+
+    def row(x: float) -> int:
+        return math.ceil((grid.extent_m - x) / grid.cell_m) - 1
+
+    estimate = traversability_estimate([(observation, Pose(0.0, 0.0, 0.0))], Pose(0.0, 0.0, 0.0), config)
+    assert estimate[row(1.5), column]  # floor seen in front of the wall
+    assert not estimate[row(1.9), column]  # floor seen, but within the agent radius of the wall
+    assert not estimate[row(2.1), column]  # the wall itself
+    assert not estimate[row(3.0), column]  # never seen
+    # Seen from a pose 1 m ahead and turned around, the same floor lands behind the reference pose.
+    turned = traversability_estimate([(observation, Pose(1.0, 0.0, math.pi))], Pose(0.0, 0.0, 0.0), config)
+    assert turned[row(-0.5), column] and not turned[row(1.5), column]

@@ -1,0 +1,128 @@
+"""The procedural world: houses, furniture, pedestrians, renderer and instructions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from beacon.sim.procedural import ProceduralSimulator
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
+from beacon.sim.procedural.instructions import FAMILY, template_count
+from beacon.sim.procedural.renderer import Renderer, RigSpec
+from beacon.sim.procedural.scene import AGENT_RADIUS, generate_scene
+from beacon.sim.protocol import Pose, Simulator
+
+
+def test_catalogue_sizes() -> None:
+    assert len(CATEGORIES) >= 10 and len(COLOURS) >= 8 and template_count() >= 40
+    assert set(FAMILY.values()) == {"landmark", "ego", "layout"}
+    tall = [c for c in CATEGORIES if c.height[0] >= 1.5]
+    assert tall, "tall pieces are needed to occlude"
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_houses_are_connected_and_furnished(seed: int) -> None:
+    scene = generate_scene(seed)
+    assert 2 <= len(scene.rooms) <= 6
+    assert len(scene.objects) >= 2
+    free = scene.world_grid(0.1)
+    # Every room's free cells are reachable from every other room's: a flood fill over the free grid.
+    from scipy.ndimage import label
+
+    labels, count = label(free, structure=np.ones((3, 3)))
+    sizes = np.bincount(labels.ravel())[1:]
+    assert sizes.max() / sizes.sum() > 0.9, "most free space forms one connected component"
+
+
+def test_determinism() -> None:
+    a, b = generate_scene(5), generate_scene(5)
+    assert [o.name for o in a.objects] == [o.name for o in b.objects]
+    assert np.array_equal(a.static.box_min, b.static.box_min)
+    assert np.array_equal(a.pedestrians[0].positions, b.pedestrians[0].positions)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_pedestrians_move_without_collisions(seed: int) -> None:
+    scene = generate_scene(seed, num_pedestrians=(3, 4), timesteps=8)
+    assert scene.pedestrians
+    moved = False
+    for t in range(8):
+        positions = scene.pedestrian_positions(t)
+        clearance = scene.static_clearance(positions)
+        assert (clearance > scene.pedestrians[0].radius).all(), "a pedestrian stands inside structure"
+        gaps = np.linalg.norm(positions[:, None] - positions[None], axis=2) + np.eye(len(positions)) * 1e9
+        assert gaps.min() > 2 * scene.pedestrians[0].radius, "two pedestrians overlap"
+        moved |= t > 0 and not np.allclose(positions, scene.pedestrian_positions(t - 1))
+    assert moved
+
+
+def test_renderer_depth_of_a_wall_by_hand() -> None:
+    scene = generate_scene(1)
+    room = scene.rooms[0]
+    # Stand in the room's free space and look at the wall at x = room.x0 (yaw π): centre pixels see it at
+    # z-depth = distance to the wall face, unless furniture is in between; pick a free line of sight.
+    renderer = Renderer(scene, RigSpec(size=32))
+    for y in np.linspace(room.y0 + 0.5, room.y1 - 0.5, 15):
+        x = room.x0 + 1.5
+        if not scene.is_free(np.array([[x, y]]), 0.4)[0]:
+            continue
+        observation = renderer.render(Pose(x, float(y), np.pi))
+        centre = observation.depth[0, 12:16, 15:17]  # above the horizon, near the optical axis
+        wall_face = x - (room.x0 + 0.06)
+        hit = observation.instance[0, 12:16, 15:17]
+        if (np.vectorize(lambda i: scene.instance_classes.get(int(i)))(hit) == "wall").all():
+            assert np.allclose(centre, wall_face, atol=1e-3)
+            return
+    pytest.skip("no clear line of sight to the wall in this scene")
+
+
+def test_tiled_rendering_equals_the_reference() -> None:
+    scene = generate_scene(4)
+    free = np.argwhere(scene.world_grid(0.1))
+    xy = (free[len(free) // 3] + 0.5) * 0.1
+    pose = Pose(float(xy[0]), float(xy[1]), 0.7)
+    reference = Renderer(scene, RigSpec(size=96), tile=None).render(pose, timestep=2)
+    tiled = Renderer(scene, RigSpec(size=96), tile=24).render(pose, timestep=2)
+    assert np.array_equal(reference.rgb, tiled.rgb)
+    assert np.array_equal(reference.depth, tiled.depth)
+    assert np.array_equal(reference.instance, tiled.instance)
+
+
+def test_simulator_protocol_splits_and_episodes() -> None:
+    sim = ProceduralSimulator(scenes={"train": 3, "val": 2}, observations_per_scene={"train": 2, "val": 1})
+    assert isinstance(sim, Simulator)
+    train, val = sim.scene_ids("train"), sim.scene_ids("val")
+    assert not set(train) & set(val)
+    assert sim.scene(train[0]).seed != sim.scene(val[0]).seed
+    groups = list(sim.episodes(train[0]))
+    assert len(groups) == 2
+    for group in groups:
+        starts = {(e.start.x, e.start.y, e.start.yaw, e.timestep) for e in group}
+        assert len(starts) == 1, "a group shares one observation"
+        targets = np.array([e.target_xy for e in group])
+        gaps = np.linalg.norm(targets[:, None] - targets[None], axis=2) + np.eye(len(group)) * 1e9
+        assert gaps.min() >= 1.0, "language matters: different instructions, different targets"
+        scene = sim.scene(group[0].scene_id)
+        assert scene.is_free(targets, AGENT_RADIUS).all(), "targets lie in traversable free space"
+        for episode in group:
+            if episode.meta["family"] == "landmark":
+                swap = episode.meta["counterfactual"]
+                assert swap and swap["instruction"] != episode.instruction
+                assert np.linalg.norm(np.array(swap["target_xy"]) - np.array(episode.target_xy)) >= 1.0
+            assert len(episode.window) == 2
+
+
+def test_traversable_map_matches_clearance() -> None:
+    sim = ProceduralSimulator(scenes={"train": 1, "val": 1})
+    scene_id = sim.scene_ids("train")[0]
+    scene = sim.scene(scene_id)
+    from beacon.geometry import BEVGrid
+
+    grid = BEVGrid(3.2, 0.2)
+    pose = Pose(scene.layout.width / 2, scene.layout.depth / 2, 0.4)
+    traversable = sim.traversable_map(scene_id, pose, grid)
+    # Independent: rotate each cell centre into the world by hand and ask for clearance.
+    i, j = 3, 11
+    x, y = grid.extent_m - (i + 0.5) * grid.cell_m, grid.extent_m - (j + 0.5) * grid.cell_m
+    world = (pose.x + np.cos(0.4) * x - np.sin(0.4) * y, pose.y + np.sin(0.4) * x + np.cos(0.4) * y)
+    assert traversable[i, j] == (scene.static_clearance(np.array([world]))[0] > AGENT_RADIUS)
