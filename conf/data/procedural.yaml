@@ -1,6 +1,7 @@
 # The embedded procedural dataset (tiny preset): four views of 112², grid 6.4 m @ 0.2 m (G = 64).
 # `python -m beacon.data.build` builds it; the DataModule builds it when missing. See docs/data.md.
 root: ${paths.data_dir}/procedural
+simulator: procedural
 seed: 0
 # Sizes are in samples (one per instruction); an observation carries up to instructions_per_observation.
 train_size: 12000

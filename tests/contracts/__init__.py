@@ -18,5 +18,6 @@ def contracts() -> dict[str, Callable[[Any], None]]:
     found = {}
     for info in pkgutil.iter_modules(__path__):
         module = importlib.import_module(f"{__name__}.{info.name}")
-        found[module.KIND] = module.check
+        if hasattr(module, "check"):
+            found[module.KIND] = module.check
     return found

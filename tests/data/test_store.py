@@ -31,9 +31,15 @@ def test_sample_schema(tiny_dataset) -> None:
     dataset = open_split(tiny_dataset, "val")
     sample = dataset[len(dataset) - 1]
     g = BEVGrid(sample["grid_extent_m"], sample["grid_cell_m"]).size
-    expected = {"rgb": ((4, 112, 112, 3), np.uint8), "depth": ((4, 112, 112), np.float32),
-                "intrinsics": ((4, 3, 3), np.float32), "cam_to_agent": ((4, 4, 4), np.float32),
-                "target_xy": ((2,), np.float32), "traversable": ((g, g), np.bool_), "region_mask": ((g, g), np.bool_)}  # fmt: skip
+    expected = {
+        "rgb": ((4, 112, 112, 3), np.uint8),
+        "depth": ((4, 112, 112), np.float32),
+        "intrinsics": ((4, 3, 3), np.float32),
+        "cam_to_agent": ((4, 4, 4), np.float32),
+        "target_xy": ((2,), np.float32),
+        "traversable": ((g, g), np.bool_),
+        "region_mask": ((g, g), np.bool_),
+    }
     for key, (shape, dtype) in expected.items():
         assert sample[key].shape == shape and sample[key].dtype == dtype, key
     assert isinstance(sample["instruction"], str) and sample["stage1_answer"].startswith("Move towards the ")
@@ -196,7 +202,7 @@ def test_verify_names_corrupted_and_missing_chunks(tmp_path, tiny_dataset) -> No
     assert result.returncode == 1 and str(chunk) in result.stdout
     # Reading a sample from the corrupted chunk fails with the file and the observation named.
     dataset = open_split(root, "train")
-    with pytest.raises(DatasetError, match="corrupted or missing chunk .*chunk-"):
+    with pytest.raises(DatasetError, match=r"corrupted or missing chunk .*chunk-"):
         for index in range(len(dataset)):
             dataset[index]
 

@@ -29,7 +29,7 @@ def test_houses_are_connected_and_furnished(seed: int) -> None:
     # Every room's free cells are reachable from every other room's: a flood fill over the free grid.
     from scipy.ndimage import label
 
-    labels, count = label(free, structure=np.ones((3, 3)))
+    labels, _ = label(free, structure=np.ones((3, 3)))
     sizes = np.bincount(labels.ravel())[1:]
     assert sizes.max() / sizes.sum() > 0.9, "most free space forms one connected component"
 

@@ -43,7 +43,9 @@ def data_config_dict(data: DictConfig) -> dict[str, Any]:
 
 
 def config_hash(content: dict[str, Any]) -> str:
-    return hashlib.sha256(json.dumps({"generator": GENERATOR_VERSION, **content}, sort_keys=True).encode()).hexdigest()[:16]
+    return hashlib.sha256(json.dumps({"generator": GENERATOR_VERSION, **content}, sort_keys=True).encode()).hexdigest()[
+        :16
+    ]
 
 
 def scene_quotas(total: int, max_scenes: int, per_scene: int) -> list[int]:
@@ -54,30 +56,58 @@ def scene_quotas(total: int, max_scenes: int, per_scene: int) -> list[int]:
 
 def _simulator(content: dict[str, Any]):
     """One simulator per worker process and config (scenes are cached inside it)."""
+    key = json.dumps(content, sort_keys=True)
+    if key not in _SIMULATORS:
+        kind = content.get("simulator", "procedural")
+        if kind == "procedural":
+            _SIMULATORS[key] = _procedural(content)
+        elif kind == "habitat":
+            _SIMULATORS[key] = _habitat(content)
+        else:
+            raise ValueError(f"unknown data.simulator {kind!r}; available: procedural, habitat")
+    return _SIMULATORS[key]
+
+
+def _procedural(content: dict[str, Any]):
     from beacon.geometry import BEVGrid
     from beacon.sim.procedural import ProceduralSimulator
     from beacon.sim.procedural.renderer import RigSpec
 
-    key = json.dumps(content, sort_keys=True)
-    if key not in _SIMULATORS:
-        _SIMULATORS[key] = ProceduralSimulator(
-            seed=int(content["seed"]),
-            scenes={"train": int(content["train_scenes"]), "val": int(content["val_scenes"])},
-            rig=RigSpec(int(content["num_views"]), float(content["hfov_deg"]), float(content["camera_height_m"]),
-                        int(content["image_size"])),  # fmt: skip
-            grid=BEVGrid(content["grid"]["extent_m"], content["grid"]["cell_m"]),
-            observations_per_scene={"train": 10_000, "val": 10_000},  # quotas below decide when a scene is done
-            instructions_per_observation=int(content["instructions_per_observation"]),
-        )
-    return _SIMULATORS[key]
+    return ProceduralSimulator(
+        seed=int(content["seed"]),
+        scenes={"train": int(content["train_scenes"]), "val": int(content["val_scenes"])},
+        rig=RigSpec(
+            int(content["num_views"]),
+            float(content["hfov_deg"]),
+            float(content["camera_height_m"]),
+            int(content["image_size"]),
+        ),
+        grid=BEVGrid(content["grid"]["extent_m"], content["grid"]["cell_m"]),
+        observations_per_scene={"train": 10_000, "val": 10_000},  # the quotas decide when a scene is done
+        instructions_per_observation=int(content["instructions_per_observation"]),
+    )
+
+
+def _habitat(content: dict[str, Any]):
+    """The Habitat adapter (docs/habitat.md); habitat-sim is not installable in CI, so this path is untested there."""
+    from beacon.sim.habitat import HabitatSimulator
+    from beacon.sim.landmark_rxr import LandmarkRxR
+
+    habitat = content["habitat"]
+    reader = LandmarkRxR(habitat["landmark_rxr"], connectivity_dir=habitat["connectivity_dir"])
+    return HabitatSimulator(
+        habitat["scenes_dir"], {"train": list(habitat["train_scans"]), "val": list(habitat["val_scans"])}, reader,
+        image_size=int(content["image_size"]), num_views=int(content["num_views"]),
+        hfov_deg=float(content["hfov_deg"]), camera_height_m=float(content["camera_height_m"]),
+    )  # fmt: skip
 
 
 def build_scene(task: tuple[str, int], content: dict[str, Any]):
     """Yield store items for one scene until its sample quota is met (the last observation may be trimmed)."""
+    import torch
+
     from beacon.data.construction import ConstructionConfig, construct_observation
     from beacon.geometry import BEVGrid
-
-    import torch
 
     torch.set_num_threads(1)  # one worker process per core
     scene_id, quota = task

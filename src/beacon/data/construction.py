@@ -107,7 +107,9 @@ def _to_reference(points: np.ndarray, pose: Pose, reference: Pose) -> np.ndarray
     return reference.world_to_agent(pose.agent_to_world(points))
 
 
-def traversability_estimate(views: list[tuple[Observation, Pose]], reference: Pose, config: ConstructionConfig) -> np.ndarray:
+def traversability_estimate(
+    views: list[tuple[Observation, Pose]], reference: Pose, config: ConstructionConfig
+) -> np.ndarray:
     """(G, G) bool: floor seen by some depth pixel and not within the agent radius of a seen obstacle, in the
     agent frame of ``reference``; aggregated over observations at several poses."""
     grid = config.grid
@@ -115,7 +117,9 @@ def traversability_estimate(views: list[tuple[Observation, Pose]], reference: Po
     blocked = np.zeros(grid.size * grid.size, dtype=bool)
     for observation, pose in views:
         depth = torch.as_tensor(observation.depth)
-        points = unproject_depth(depth, torch.as_tensor(observation.intrinsics), torch.as_tensor(observation.cam_to_agent))
+        points = unproject_depth(
+            depth, torch.as_tensor(observation.intrinsics), torch.as_tensor(observation.cam_to_agent)
+        )
         points = points[depth > 0].numpy().astype(np.float64)
         xy = _to_reference(points[:, :2], pose, reference)
         flat, valid = grid.flat_index(torch.from_numpy(xy))

@@ -41,7 +41,9 @@ def split_statistics(info: dict[str, Any]) -> dict[str, Any]:
         "templates_used": len({r["template_id"] for r in records}),
         "occlusion_causes": dict(Counter(r["occlusion_cause"] for r in records if r["occluded"]).most_common()),
         "samples_with_pedestrians_share": round(
-            sum(o["records"] for o in info["observations"] if o["observation_id"] in with_people) / max(len(records), 1), 4
+            sum(o["records"] for o in info["observations"] if o["observation_id"] in with_people)
+            / max(len(records), 1),
+            4,
         ),
         "landmark_with_counterfactual_share": round(
             sum(r["has_counterfactual"] for r in landmark) / max(len(landmark), 1), 4
@@ -72,7 +74,9 @@ def tables(stats: dict[str, dict[str, Any]]) -> str:
     lines += ["", "| relation | " + " | ".join(splits) + " |", "|---|" + "---:|" * len(splits)]
     relations = sorted({r for s in splits for r in stats[s]["relations"]})
     for relation in relations:
-        lines.append(f"| {relation} | " + " | ".join(str(stats[s]["relations"].get(relation, 0)) for s in splits) + " |")
+        lines.append(
+            f"| {relation} | " + " | ".join(str(stats[s]["relations"].get(relation, 0)) for s in splits) + " |"
+        )
     return "\n".join(lines)
 
 
@@ -95,7 +99,9 @@ def figure(root: str | Path, path: str | Path) -> Path:
         axes[row, 0].hist(distance[occluded], bins, alpha=0.6, label="occluded")
         axes[row, 0].set(title=f"{split}: target distance (m)", xlabel="m", ylabel="samples")
         axes[row, 0].legend()
-        for col, (key, title) in enumerate((("family", "instruction family"), ("occlusion_cause", "occlusion cause")), 1):
+        for col, (key, title) in enumerate(
+            (("family", "instruction family"), ("occlusion_cause", "occlusion cause")), 1
+        ):
             counts = Counter(r[key] for r in records if key != "occlusion_cause" or r["occluded"])
             axes[row, col].bar(list(counts), list(counts.values()))
             axes[row, col].set(title=f"{split}: {title}")

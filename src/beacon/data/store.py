@@ -95,7 +95,9 @@ class SplitDataset(Sequence):
         self._items = StreamingDataset(str(split_dir))
         counts = [o["records"] for o in self.info["observations"]]
         if len(counts) != len(self._items):
-            raise DatasetError(f"{split_dir}: the manifest lists {len(counts)} observations, the index {len(self._items)}")
+            raise DatasetError(
+                f"{split_dir}: the manifest lists {len(counts)} observations, the index {len(self._items)}"
+            )
         self._starts = np.concatenate([[0], np.cumsum(counts)]).tolist()
         chunk_sizes = [c["items"] for c in self.info["chunks"]]
         self._chunk_starts = np.concatenate([[0], np.cumsum(chunk_sizes)]).tolist()

@@ -30,7 +30,9 @@ def draw_bev(ax, grid: BEVGrid, traversable: np.ndarray, region: np.ndarray | No
     ax.imshow(np.where(traversable, 0.92, 0.35), cmap="gray", vmin=0, vmax=1, interpolation="nearest")
     if heatmap is not None:
         shown = np.ma.masked_less(heatmap, heatmap_threshold) if heatmap_threshold is not None else heatmap
-        ax.imshow(shown, cmap="inferno", alpha=0.65, interpolation="nearest", vmin=0, vmax=max(float(heatmap.max()), 1e-6))
+        ax.imshow(
+            shown, cmap="inferno", alpha=0.65, interpolation="nearest", vmin=0, vmax=max(float(heatmap.max()), 1e-6)
+        )
     if region is not None:
         overlay = np.zeros((*region.shape, 4))
         overlay[region] = (0.1, 0.8, 0.2, 0.45)

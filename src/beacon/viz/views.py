@@ -28,6 +28,8 @@ def draw_views(axes, rgb: np.ndarray, intrinsics: np.ndarray, cam_to_agent: np.n
                                torch.as_tensor(cam_to_agent, dtype=torch.float64))  # fmt: skip
         marker, colour, size = MARKERS.get(name, ("o", "black", 60))
         for v in range(views):
-            inside = (z[v] > 0) & (uv[v, :, 0] >= 0) & (uv[v, :, 0] < width) & (uv[v, :, 1] >= 0) & (uv[v, :, 1] < height)
+            inside = (
+                (z[v] > 0) & (uv[v, :, 0] >= 0) & (uv[v, :, 0] < width) & (uv[v, :, 1] >= 0) & (uv[v, :, 1] < height)
+            )
             if inside.any():
                 axes[v].scatter(uv[v, inside, 0], uv[v, inside, 1], marker=marker, s=size, c=colour, edgecolors="black")

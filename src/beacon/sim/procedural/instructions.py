@@ -103,7 +103,7 @@ class InstructionGenerator:
         return "behind"
 
     def referring_expression(self, obj: SceneObject) -> str | None:
-        """"colour category" or "category", whichever is unique among local objects (None if neither is)."""
+        """ "colour category" or "category", whichever is unique among local objects (None if neither is)."""
         same_category = [o for o in self.objects if o.category == obj.category]
         if len(same_category) == 1 and self.rng.random() < 0.3:
             return obj.category

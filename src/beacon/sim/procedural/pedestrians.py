@@ -46,7 +46,9 @@ def simulate_pedestrians(scene, count: int, timesteps: int, rng: np.random.Gener
                         continue
                 proposal = descend(fields[k], current[k], max(1, round(speeds[k] / GRID_CELL)))[-1]
                 others = [current[o] for o in range(len(people)) if o != k]
-                if all(np.hypot(proposal[0] - o[0], proposal[1] - o[1]) * GRID_CELL > 2 * radius + 0.15 for o in others):
+                if all(
+                    np.hypot(proposal[0] - o[0], proposal[1] - o[1]) * GRID_CELL > 2 * radius + 0.15 for o in others
+                ):
                     current[k] = proposal
             person.positions[t] = (np.array(current[k]) + 0.5) * GRID_CELL
     return people

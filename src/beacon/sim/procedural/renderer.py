@@ -80,7 +80,7 @@ def _cylinder_hits(origin: torch.Tensor, direction: torch.Tensor, centre: torch.
 def _texture(pattern: torch.Tensor, point: torch.Tensor) -> torch.Tensor:
     """Brightness factor in [0.75, 1] from a pattern id (0 plain, 1 stripes, 2 checks, 3 fine stripes)."""
     stripes = 0.5 + 0.5 * torch.sin(point[:, 2] * 18.0 + (point[:, 0] + point[:, 1]) * 2.0)
-    checks = ((torch.floor(point[:, 0] * 5) + torch.floor(point[:, 1] * 5) + torch.floor(point[:, 2] * 5)) % 2)
+    checks = (torch.floor(point[:, 0] * 5) + torch.floor(point[:, 1] * 5) + torch.floor(point[:, 2] * 5)) % 2
     fine = 0.5 + 0.5 * torch.sin((point[:, 0] - point[:, 1]) * 30.0)
     value = torch.ones_like(stripes)
     value = torch.where(pattern == 1, 0.75 + 0.25 * stripes, value)

@@ -145,7 +145,7 @@ class Scene:
         return 1_000_000 + index
 
     def world_grid(self, cell_m: float, radius: float = AGENT_RADIUS) -> np.ndarray:
-        """(Nx, Ny) bool: where an agent of ``radius`` can stand; cell (a, b) has centre ((a + ½)·cell, (b + ½)·cell)."""
+        """(Nx, Ny) bool: where an agent of ``radius`` can stand; cell (a, b) is centred at ((a + ½), (b + ½))·cell."""
         nx, ny = int(np.ceil(self.layout.width / cell_m)), int(np.ceil(self.layout.depth / cell_m))
         a, b = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
         centres = np.stack([(a + 0.5) * cell_m, (b + 0.5) * cell_m], axis=-1).reshape(-1, 2)

@@ -30,9 +30,9 @@ MAX_FAILED_STARTS = 40
 # How often each relation is tried (accepted shares differ: landmark relations fail more often). "behind" and
 # "past" are tried most because they are what occlusion is about.
 RELATION_WEIGHTS = {
-    "behind": 5.0, "past": 3.0, "in front of": 1.0, "left of": 1.2, "right of": 1.2, "next to": 1.0, "between": 1.2,
+    "behind": 6.0, "past": 3.5, "in front of": 1.0, "left of": 1.2, "right of": 1.2, "next to": 1.0, "between": 1.2,
     "turn left": 0.5, "turn right": 0.5, "turn around": 0.5, "straight": 0.5,
-    "through door": 1.0, "into room": 1.0, "down hallway": 1.0, "nearest corner": 0.5, "far corner": 0.5,
+    "through door": 1.0, "into room": 1.0, "down hallway": 1.0, "nearest corner": 0.4, "far corner": 0.25,
 }  # fmt: skip
 
 
