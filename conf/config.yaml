@@ -8,6 +8,14 @@ defaults:
   - logger: csv
   - data: procedural
   - model/scatter: torch
+  - model/vlm: tiny
+  - model/pos3d: mlp
+  - model/image_branch: tiny_cnn
+  - model/geometry_branch: second
+  - model/gate: learned
+  - model/fusion: convfuser
+  - model/head: heatmap
+  - model/loss: region_bce
   - _self_
   - optional experiment: null
 
@@ -15,4 +23,6 @@ defaults:
 experiment_name: base
 ablation_name: none
 seed: 0
+# Training stages in order (stage1: instruction tuning with the LM loss; stage2: affordance prediction).
+stages: [stage1, stage2]
 run_name: ${experiment_name}-${ablation_name}-s${seed}

@@ -70,18 +70,36 @@ def run(points: list[int], channels: list[int], repeats: int) -> tuple[list[dict
             expected = bev_pool(features, xy, GRID, "sum")
             error = float((cumsum_trick_pool(features, xy, GRID) - expected).abs().max())
             rows.append(
-                dict(n=n, c=c, name="cumsum trick (reference)", reduce="sum", seconds=reference,
-                     ratio=1.0, gbps=moved / reference / 1e9, memcpy_gbps=memcpy_rates[-1], error=error)
-            )  # fmt: skip
+                dict(
+                    n=n,
+                    c=c,
+                    name="cumsum trick (reference)",
+                    reduce="sum",
+                    seconds=reference,
+                    ratio=1.0,
+                    gbps=moved / reference / 1e9,
+                    memcpy_gbps=memcpy_rates[-1],
+                    error=error,
+                )
+            )
             for backend in backends:
                 for reduce in ("sum", "mean", "max"):
                     seconds = median_seconds(
                         lambda f=features, p=xy, b=backend, r=reduce: bev_pool(f, p, GRID, r, backend=b), repeats
                     )
                     rows.append(
-                        dict(n=n, c=c, name=backend, reduce=reduce, seconds=seconds, ratio=seconds / reference,
-                             gbps=moved / seconds / 1e9, memcpy_gbps=memcpy_rates[-1], error=None)
-                    )  # fmt: skip
+                        dict(
+                            n=n,
+                            c=c,
+                            name=backend,
+                            reduce=reduce,
+                            seconds=seconds,
+                            ratio=seconds / reference,
+                            gbps=moved / seconds / 1e9,
+                            memcpy_gbps=memcpy_rates[-1],
+                            error=None,
+                        )
+                    )
             print(f"done N={n:.0e} C={c}", flush=True)
     return rows, statistics.median(memcpy_rates)
 

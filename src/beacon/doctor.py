@@ -15,9 +15,21 @@ from pathlib import Path
 import torch
 
 PACKAGES = (
-    "beacon-nav", "torch", "torchvision", "lightning", "hydra-core", "omegaconf", "transformers", "peft", "timm",
-    "torchmetrics", "wandb", "numpy", "scipy", "torch-scatter",
-)  # fmt: skip
+    "beacon-nav",
+    "torch",
+    "torchvision",
+    "lightning",
+    "hydra-core",
+    "omegaconf",
+    "transformers",
+    "peft",
+    "timm",
+    "torchmetrics",
+    "wandb",
+    "numpy",
+    "scipy",
+    "torch-scatter",
+)
 OFFLINE_FLAGS = ("HF_HUB_OFFLINE", "TRANSFORMERS_OFFLINE", "HF_DATASETS_OFFLINE", "WANDB_MODE", "WANDB_DISABLED")
 
 

@@ -34,8 +34,14 @@ def wall_observation(wall_x: float) -> Observation:
             depth[0, v, :], instance[0, v, :] = floor, -2
         else:
             depth[0, v, :], instance[0, v, :] = wall_x, 7
-    return Observation(np.zeros((1, SIZE, SIZE, 3), np.uint8), depth, intrinsics.numpy(), cam_to_agent.numpy(),
-                       instance, {7: "wall", -2: "floor"})  # fmt: skip
+    return Observation(
+        np.zeros((1, SIZE, SIZE, 3), np.uint8),
+        depth,
+        intrinsics.numpy(),
+        cam_to_agent.numpy(),
+        instance,
+        {7: "wall", -2: "floor"},
+    )
 
 
 def test_occlusion_by_depth_consistency() -> None:
@@ -69,9 +75,15 @@ class FakeSimulator:
 
 @pytest.mark.parametrize(
     ("target", "reason"),
-    [((2.0, 0.0), None), ((5.0, 0.0), "needs_exploration"), ((5.0, 3.0), None), ((1.0, 5.0), "height_change"),
-     ((7.0, 0.0), "outside_extent"), ((0.0, -6.5), "outside_extent")],
-)  # fmt: skip
+    [
+        ((2.0, 0.0), None),
+        ((5.0, 0.0), "needs_exploration"),
+        ((5.0, 3.0), None),
+        ((1.0, 5.0), "height_change"),
+        ((7.0, 0.0), "outside_extent"),
+        ((0.0, -6.5), "outside_extent"),
+    ],
+)
 def test_filters(target, reason) -> None:
     episode = Episode("s", Pose(0.0, 0.0, 0.0), "go", target)
     assert rejection_reason(FakeSimulator(), episode, ConstructionConfig(grid=BEVGrid(6.4, 0.2))) == reason

@@ -54,12 +54,28 @@ def test_stats_match_the_records(tiny_dataset) -> None:
 
 def test_stats_and_viz_cli(tiny_dataset, tmp_path) -> None:
     figure = tmp_path / "stats.png"
-    out = subprocess.run([sys.executable, "-m", "beacon.data.stats", f"data.root={tiny_dataset}", f"figure={figure}"],
-                         capture_output=True, text=True, timeout=180)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "beacon.data.stats", f"data.root={tiny_dataset}", f"figure={figure}"],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert out.returncode == 0, out.stderr
     assert "occluded_share" in out.stdout and figure.stat().st_size > 10_000
     picture = tmp_path / "sample.png"
-    out = subprocess.run([sys.executable, "-m", "beacon.viz.sample", f"data.root={tiny_dataset}", "index=3",
-                          "split=val", f"out={picture}"], capture_output=True, text=True, timeout=180)  # fmt: skip
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "beacon.viz.sample",
+            f"data.root={tiny_dataset}",
+            "index=3",
+            "split=val",
+            f"out={picture}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert out.returncode == 0, out.stderr
     assert picture.stat().st_size > 20_000

@@ -15,9 +15,17 @@ def test_the_papers_example() -> None:
 
 @pytest.mark.parametrize(
     ("degrees", "expected"),
-    [(0, "Front"), (45, "FrontLeft"), (90, "Left"), (135, "BackLeft"), (180, "Back"), (-135, "BackRight"),
-     (-90, "Right"), (-45, "FrontRight")],
-)  # fmt: skip
+    [
+        (0, "Front"),
+        (45, "FrontLeft"),
+        (90, "Left"),
+        (135, "BackLeft"),
+        (180, "Back"),
+        (-135, "BackRight"),
+        (-90, "Right"),
+        (-45, "FrontRight"),
+    ],
+)
 def test_bin_centres(degrees: float, expected: str) -> None:
     angle = math.radians(degrees)
     assert direction_bin((math.cos(angle), math.sin(angle))) == expected

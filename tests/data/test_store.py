@@ -197,8 +197,9 @@ def test_verify_names_corrupted_and_missing_chunks(tmp_path, tiny_dataset) -> No
     problems = verify(root)
     assert any(str(chunk) in p and p.startswith("corrupted") for p in problems)
     assert any(str(missing) in p and p.startswith("missing") for p in problems)
-    result = subprocess.run([sys.executable, "-m", "beacon.data.verify", f"data.root={root}"], capture_output=True,
-                            text=True, timeout=120)  # fmt: skip
+    result = subprocess.run(
+        [sys.executable, "-m", "beacon.data.verify", f"data.root={root}"], capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 1 and str(chunk) in result.stdout
     # Reading a sample from the corrupted chunk fails with the file and the observation named.
     dataset = open_split(root, "train")

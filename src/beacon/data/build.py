@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from beacon.data.store import MANIFEST, SCHEMA_VERSION, encode_item, sha256_file
 
-GENERATOR_VERSION = "procedural-1"
+GENERATOR_VERSION = "procedural-2"  # bump whenever generated content changes for the same config
 SPLITS = ("train", "val")
 _SIMULATORS: dict[str, Any] = {}
 
@@ -96,10 +96,14 @@ def _habitat(content: dict[str, Any]):
     habitat = content["habitat"]
     reader = LandmarkRxR(habitat["landmark_rxr"], connectivity_dir=habitat["connectivity_dir"])
     return HabitatSimulator(
-        habitat["scenes_dir"], {"train": list(habitat["train_scans"]), "val": list(habitat["val_scans"])}, reader,
-        image_size=int(content["image_size"]), num_views=int(content["num_views"]),
-        hfov_deg=float(content["hfov_deg"]), camera_height_m=float(content["camera_height_m"]),
-    )  # fmt: skip
+        habitat["scenes_dir"],
+        {"train": list(habitat["train_scans"]), "val": list(habitat["val_scans"])},
+        reader,
+        image_size=int(content["image_size"]),
+        num_views=int(content["num_views"]),
+        hfov_deg=float(content["hfov_deg"]),
+        camera_height_m=float(content["camera_height_m"]),
+    )
 
 
 def build_scene(task: tuple[str, int], content: dict[str, Any]):
@@ -134,8 +138,11 @@ def build_scene(task: tuple[str, int], content: dict[str, Any]):
 
 def _summary(record: dict) -> dict:
     keys = ("instruction", "family", "relation", "template_id", "occluded", "occlusion_cause", "distance_m", "referred")
-    return {**{k: record[k] for k in keys}, "index_in_observation": record["index_in_observation"],
-            "has_counterfactual": record["counterfactual"] is not None}  # fmt: skip
+    return {
+        **{k: record[k] for k in keys},
+        "index_in_observation": record["index_in_observation"],
+        "has_counterfactual": record["counterfactual"] is not None,
+    }
 
 
 def _describe(split_dir: Path) -> dict[str, Any]:
@@ -143,8 +150,15 @@ def _describe(split_dir: Path) -> dict[str, Any]:
     from litdata import StreamingDataset
 
     index = json.loads((split_dir / "index.json").read_text())
-    chunks = [{"file": c["filename"], "items": c["chunk_size"], "bytes": c["chunk_bytes"],
-               "sha256": sha256_file(split_dir / c["filename"])} for c in index["chunks"]]  # fmt: skip
+    chunks = [
+        {
+            "file": c["filename"],
+            "items": c["chunk_size"],
+            "bytes": c["chunk_bytes"],
+            "sha256": sha256_file(split_dir / c["filename"]),
+        }
+        for c in index["chunks"]
+    ]
     observations, rejected, pedestrians = [], Counter(), 0
     dataset = StreamingDataset(str(split_dir))
     for i in range(len(dataset)):
@@ -152,9 +166,15 @@ def _describe(split_dir: Path) -> dict[str, Any]:
         meta = json.loads(item["meta"])
         rejected.update(meta["rejected"])
         pedestrians += len(meta["pedestrians_xy"]) > 0
-        observations.append({"observation_id": item["observation_id"], "scene_id": item["scene_id"],
-                             "records": len(meta["records"]), "pedestrians_visible": len(meta["pedestrians_xy"]),
-                             "summary": [_summary(r) for r in meta["records"]]})  # fmt: skip
+        observations.append(
+            {
+                "observation_id": item["observation_id"],
+                "scene_id": item["scene_id"],
+                "records": len(meta["records"]),
+                "pedestrians_visible": len(meta["pedestrians_xy"]),
+                "summary": [_summary(r) for r in meta["records"]],
+            }
+        )
     return {
         "observations": observations,
         "samples": sum(o["records"] for o in observations),
@@ -193,8 +213,14 @@ def build(data: DictConfig) -> dict[str, Any]:
             shutil.rmtree(root / split, ignore_errors=True)
         manifest = {}
     if not manifest:
-        manifest = {"schema_version": SCHEMA_VERSION, "generator_version": GENERATOR_VERSION, "config": content,
-                    "config_hash": digest, "seed": content["seed"], "splits": {}}  # fmt: skip
+        manifest = {
+            "schema_version": SCHEMA_VERSION,
+            "generator_version": GENERATOR_VERSION,
+            "config": content,
+            "config_hash": digest,
+            "seed": content["seed"],
+            "splits": {},
+        }
     for stale in root.glob(".building-*"):
         shutil.rmtree(stale, ignore_errors=True)
 
@@ -211,16 +237,23 @@ def build(data: DictConfig) -> dict[str, Any]:
         staging = root / f".building-{split}-{os.getpid()}"
         started = time.perf_counter()
         print(f"{split}: building {sizes[split]} samples from {len(tasks)} scenes with {data.num_workers} workers")
-        optimize(fn=partial(build_scene, content=content), inputs=tasks, output_dir=str(staging),
-                 chunk_bytes=str(data.chunk_bytes), num_workers=int(data.num_workers), verbose=True,
-                 start_method="fork" if sys.platform.startswith("linux") else None)  # fmt: skip
+        optimize(
+            fn=partial(build_scene, content=content),
+            inputs=tasks,
+            output_dir=str(staging),
+            chunk_bytes=str(data.chunk_bytes),
+            num_workers=int(data.num_workers),
+            verbose=True,
+            start_method="fork" if sys.platform.startswith("linux") else None,
+        )
         info = _describe(staging)
         info["build_seconds"] = round(time.perf_counter() - started, 1)
         os.replace(staging, root / split)
         manifest["splits"][split] = info
         _write_manifest(root, manifest)
-        print(f"{split}: {info['samples']} samples in {len(info['observations'])} observations, "
-              f"{info['build_seconds']} s")  # fmt: skip
+        print(
+            f"{split}: {info['samples']} samples in {len(info['observations'])} observations, {info['build_seconds']} s"
+        )
     return manifest
 
 

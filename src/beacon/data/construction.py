@@ -147,8 +147,9 @@ def snap_to_traversable(traversable: np.ndarray, cell: tuple[int, int], max_cell
     return tuple(int(c) for c in candidates[best]) if distances[best] <= max_cells else None
 
 
-def region_mask(traversable: np.ndarray, target_xy: np.ndarray, grid: BEVGrid, radius_m: float,
-                snap_radius_m: float = 0.5) -> np.ndarray | None:  # fmt: skip
+def region_mask(
+    traversable: np.ndarray, target_xy: np.ndarray, grid: BEVGrid, radius_m: float, snap_radius_m: float = 0.5
+) -> np.ndarray | None:
     """R(p*): cells within geodesic ``radius_m`` of the target's cell on ``traversable`` (the target snapped to the
     nearest traversable cell within ``snap_radius_m``); None when no traversable cell is near the target."""
     cell = tuple(int(c) for c in grid.xy_to_cell(torch.as_tensor(target_xy, dtype=torch.float64)))
@@ -179,8 +180,9 @@ def rejection_reason(sim: Simulator, episode: Episode, config: ConstructionConfi
     return None
 
 
-def construct_observation(sim: Simulator, group: list[Episode], config: ConstructionConfig,
-                          image_size: int | None = None) -> tuple[ConstructedObservation | None, Counter]:  # fmt: skip
+def construct_observation(
+    sim: Simulator, group: list[Episode], config: ConstructionConfig, image_size: int | None = None
+) -> tuple[ConstructedObservation | None, Counter]:
     """Build the records of one group of episodes sharing a start pose and timestep.
 
     Returns the observation (None when every episode was dropped) and the count of dropped episodes by reason.
@@ -219,22 +221,27 @@ def construct_observation(sim: Simulator, group: list[Episode], config: Construc
         counterfactual = episode.meta.get("counterfactual")
         if counterfactual is not None:
             swapped = start.world_to_agent(np.asarray(counterfactual["target_xy"], dtype=np.float64))
-            counterfactual = {**counterfactual, "target_xy": swapped.tolist(),
-                              "stage1_answer": answer(swapped, config.d_range_m)}  # fmt: skip
-        records.append({
-            "instruction": episode.instruction,
-            "target_xy": target.tolist(),
-            "distance_m": float(np.linalg.norm(target)),
-            "occluded": occluded,
-            "occlusion_cause": cause,
-            "stage1_answer": answer(target, config.d_range_m),
-            "family": episode.meta.get("family", "unknown"),
-            "relation": episode.meta.get("relation", "unknown"),
-            "template_id": episode.meta.get("template_id", ""),
-            "referred": episode.meta.get("referred", []),
-            "counterfactual": counterfactual,
-            "index_in_observation": k,
-        })  # fmt: skip
+            counterfactual = {
+                **counterfactual,
+                "target_xy": swapped.tolist(),
+                "stage1_answer": answer(swapped, config.d_range_m),
+            }
+        records.append(
+            {
+                "instruction": episode.instruction,
+                "target_xy": target.tolist(),
+                "distance_m": float(np.linalg.norm(target)),
+                "occluded": occluded,
+                "occlusion_cause": cause,
+                "stage1_answer": answer(target, config.d_range_m),
+                "family": episode.meta.get("family", "unknown"),
+                "relation": episode.meta.get("relation", "unknown"),
+                "template_id": episode.meta.get("template_id", ""),
+                "referred": episode.meta.get("referred", []),
+                "counterfactual": counterfactual,
+                "index_in_observation": k,
+            }
+        )
         masks.append(mask)
     if not records:
         return None, rejected

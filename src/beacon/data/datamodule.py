@@ -47,8 +47,15 @@ class BeaconDataModule(L.LightningDataModule):
     ``tokenize`` maps a list of instructions to ``input_ids`` / ``attention_mask`` tensors.
     """
 
-    def __init__(self, root: str, batch_size: int = 16, num_workers: int = 1, build_if_missing: bool = True,
-                 build_config: Any = None, tokenize: Tokenize | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        root: str,
+        batch_size: int = 16,
+        num_workers: int = 1,
+        build_if_missing: bool = True,
+        build_config: Any = None,
+        tokenize: Tokenize | None = None,
+    ) -> None:
         super().__init__()
         self.root = Path(root)
         self.batch_size = batch_size
@@ -75,9 +82,13 @@ class BeaconDataModule(L.LightningDataModule):
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
         return DataLoader(
-            self.splits[split], batch_size=self.batch_size, shuffle=shuffle, num_workers=self.num_workers,
-            collate_fn=partial(collate, tokenize=self.tokenize), persistent_workers=self.num_workers > 0,
-        )  # fmt: skip
+            self.splits[split],
+            batch_size=self.batch_size,
+            shuffle=shuffle,
+            num_workers=self.num_workers,
+            collate_fn=partial(collate, tokenize=self.tokenize),
+            persistent_workers=self.num_workers > 0,
+        )
 
     def train_dataloader(self) -> DataLoader:
         return self._loader("train", shuffle=True)

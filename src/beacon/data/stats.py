@@ -62,15 +62,29 @@ def tables(stats: dict[str, dict[str, Any]]) -> str:
     """Markdown tables of the statistics (the text ``stats`` prints and docs/data.md quotes)."""
     splits = list(stats)
     lines = ["| | " + " | ".join(splits) + " |", "|---|" + "---:|" * len(splits)]
-    for key in ("scenes", "observations", "samples", "occluded_share", "samples_with_pedestrians_share",
-                "landmark_with_counterfactual_share", "templates_used", "build_seconds"):  # fmt: skip
+    for key in (
+        "scenes",
+        "observations",
+        "samples",
+        "occluded_share",
+        "samples_with_pedestrians_share",
+        "landmark_with_counterfactual_share",
+        "templates_used",
+        "build_seconds",
+    ):
         lines.append(f"| {key} | " + " | ".join(str(stats[s][key]) for s in splits) + " |")
     for key in ("distance_m", "distance_m_occluded"):
-        lines.append(f"| {key} (q10/q25/median/q75/q90) | "
-                     + " | ".join("/".join(str(v) for v in stats[s][key].values()) for s in splits) + " |")  # fmt: skip
+        lines.append(
+            f"| {key} (q10/q25/median/q75/q90) | "
+            + " | ".join("/".join(str(v) for v in stats[s][key].values()) for s in splits)
+            + " |"
+        )
     for key in ("families", "occlusion_causes", "rejected"):
-        lines.append(f"| {key} | " + " | ".join(
-            ", ".join(f"{k} {v}" for k, v in stats[s][key].items()) or "none" for s in splits) + " |")  # fmt: skip
+        lines.append(
+            f"| {key} | "
+            + " | ".join(", ".join(f"{k} {v}" for k, v in stats[s][key].items()) or "none" for s in splits)
+            + " |"
+        )
     lines += ["", "| relation | " + " | ".join(splits) + " |", "|---|" + "---:|" * len(splits)]
     relations = sorted({r for s in splits for r in stats[s]["relations"]})
     for relation in relations:

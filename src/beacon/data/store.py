@@ -132,8 +132,10 @@ class SplitDataset(Sequence):
         path = self.root / self.split / entry["file"]
         if not path.is_file() or sha256_file(path) != entry["sha256"]:
             sample = self.info["observations"][observation]["observation_id"]
-            raise DatasetError(f"corrupted or missing chunk {path} (needed for observation {sample}); "
-                               f"run `python -m beacon.data.verify data.root={self.root}`")  # fmt: skip
+            raise DatasetError(
+                f"corrupted or missing chunk {path} (needed for observation {sample}); "
+                f"run `python -m beacon.data.verify data.root={self.root}`"
+            )
         self._verified.add(chunk)
 
     def __getitem__(self, index: int) -> dict[str, Any]:  # type: ignore[override]
@@ -164,8 +166,11 @@ class SplitDataset(Sequence):
 
     def records(self) -> list[dict]:
         """Every instruction record with its observation's ids, from the manifest (no chunk is read)."""
-        return [dict(r, scene_id=o["scene_id"], observation_id=o["observation_id"])
-                for o in self.info["observations"] for r in o["summary"]]  # fmt: skip
+        return [
+            dict(r, scene_id=o["scene_id"], observation_id=o["observation_id"])
+            for o in self.info["observations"]
+            for r in o["summary"]
+        ]
 
 
 def open_split(root: str | Path, split: str) -> SplitDataset:

@@ -23,9 +23,15 @@ def to_pixels(xy: np.ndarray, grid: BEVGrid) -> np.ndarray:
     return np.stack([(grid.extent_m - xy[:, 1]) / grid.cell_m - 0.5, (grid.extent_m - xy[:, 0]) / grid.cell_m - 0.5], 1)
 
 
-def draw_bev(ax, grid: BEVGrid, traversable: np.ndarray, region: np.ndarray | None = None,
-             heatmap: np.ndarray | None = None, points: dict[str, Sequence] | None = None,
-             heatmap_threshold: float | None = None) -> None:  # fmt: skip
+def draw_bev(
+    ax,
+    grid: BEVGrid,
+    traversable: np.ndarray,
+    region: np.ndarray | None = None,
+    heatmap: np.ndarray | None = None,
+    points: dict[str, Sequence] | None = None,
+    heatmap_threshold: float | None = None,
+) -> None:
     """Traversable map (light = free), optional heatmap (hot colours), region mask (green) and named points."""
     ax.imshow(np.where(traversable, 0.92, 0.35), cmap="gray", vmin=0, vmax=1, interpolation="nearest")
     if heatmap is not None:

@@ -31,12 +31,20 @@ def render_sample(sample: dict, path: str | Path) -> Path:
     if sample.get("counterfactual"):
         points["counterfactual"] = [sample["counterfactual"]["target_xy"]]
     draw_views(top, sample["rgb"], sample["intrinsics"], sample["cam_to_agent"], {"target": points["target"]})
-    draw_bev(bev, grid, sample["traversable"], region=sample["region_mask"],
-             points={**points, "pedestrian": sample.get("pedestrians_xy", [])})  # fmt: skip
+    draw_bev(
+        bev,
+        grid,
+        sample["traversable"],
+        region=sample["region_mask"],
+        points={**points, "pedestrian": sample.get("pedestrians_xy", [])},
+    )
     bev.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     status = f"occluded ({sample['occlusion_cause']})" if sample["occluded"] else "visible"
-    fig.suptitle(f"“{sample['instruction']}”  —  {sample['family']}/{sample['relation']}, target {status}\n"
-                 f"{sample['sample_id']}   Stage-1: {sample['stage1_answer']}", fontsize=11)  # fmt: skip
+    fig.suptitle(
+        f"“{sample['instruction']}”  —  {sample['family']}/{sample['relation']}, target {status}\n"
+        f"{sample['sample_id']}   Stage-1: {sample['stage1_answer']}",
+        fontsize=11,
+    )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=80, bbox_inches="tight")

@@ -8,8 +8,9 @@ import torch
 from beacon.geometry import VIEW_NAMES, project_points
 
 
-def draw_views(axes, rgb: np.ndarray, intrinsics: np.ndarray, cam_to_agent: np.ndarray,
-               points: dict[str, np.ndarray] | None = None) -> None:  # fmt: skip
+def draw_views(
+    axes, rgb: np.ndarray, intrinsics: np.ndarray, cam_to_agent: np.ndarray, points: dict[str, np.ndarray] | None = None
+) -> None:
     """rgb (V, H, W, 3); each named (N, 2) floor point set (z = 0) is marked in every view it projects into."""
     from beacon.viz.bev import MARKERS
 
@@ -24,8 +25,9 @@ def draw_views(axes, rgb: np.ndarray, intrinsics: np.ndarray, cam_to_agent: np.n
         if len(xy) == 0:
             continue
         floor = torch.from_numpy(np.concatenate([xy, np.zeros((len(xy), 1))], axis=1))
-        uv, z = project_points(floor, torch.as_tensor(intrinsics, dtype=torch.float64),
-                               torch.as_tensor(cam_to_agent, dtype=torch.float64))  # fmt: skip
+        uv, z = project_points(
+            floor, torch.as_tensor(intrinsics, dtype=torch.float64), torch.as_tensor(cam_to_agent, dtype=torch.float64)
+        )
         marker, colour, size = MARKERS.get(name, ("o", "black", 60))
         for v in range(views):
             inside = (

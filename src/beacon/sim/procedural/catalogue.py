@@ -21,9 +21,15 @@ COLOURS: dict[str, tuple[float, float, float]] = {
 
 #: Clothing colours for pedestrians (never referred to by instructions).
 CLOTHING: tuple[tuple[float, float, float], ...] = (
-    (0.15, 0.20, 0.45), (0.55, 0.10, 0.12), (0.20, 0.35, 0.20), (0.70, 0.65, 0.55),
-    (0.25, 0.25, 0.28), (0.85, 0.75, 0.20), (0.45, 0.30, 0.55), (0.80, 0.80, 0.82),
-)  # fmt: skip
+    (0.15, 0.20, 0.45),
+    (0.55, 0.10, 0.12),
+    (0.20, 0.35, 0.20),
+    (0.70, 0.65, 0.55),
+    (0.25, 0.25, 0.28),
+    (0.85, 0.75, 0.20),
+    (0.45, 0.30, 0.55),
+    (0.80, 0.80, 0.82),
+)
 
 ROOM_TYPES = ("living room", "bedroom", "kitchen", "office", "dining room")
 

@@ -25,30 +25,41 @@ from beacon.sim.procedural.scene import Scene, SceneObject
 SNAP_M = 0.45
 
 TEMPLATES: dict[str, tuple[str, ...]] = {
-    "behind": ("go behind the {ref}", "walk around to the back of the {ref}", "stand behind the {ref}",
-               "move to the far side of the {ref}"),
-    "in front of": ("go to the front of the {ref}", "stop in front of the {ref}", "walk up to the {ref}",
-                    "stand on this side of the {ref}"),
+    "behind": (
+        "go behind the {ref}",
+        "walk around to the back of the {ref}",
+        "stand behind the {ref}",
+        "move to the far side of the {ref}",
+    ),
+    "in front of": (
+        "go to the front of the {ref}",
+        "stop in front of the {ref}",
+        "walk up to the {ref}",
+        "stand on this side of the {ref}",
+    ),
     "left of": ("go to the left of the {ref}", "stand to the left of the {ref}", "walk to the left side of the {ref}"),
-    "right of": ("go to the right of the {ref}", "stand to the right of the {ref}",
-                 "walk to the right side of the {ref}"),
+    "right of": (
+        "go to the right of the {ref}",
+        "stand to the right of the {ref}",
+        "walk to the right side of the {ref}",
+    ),
     "next to": ("go next to the {ref}", "wait beside the {ref}", "stop by the {ref}"),
-    "between": ("go between the {ref} and the {ref2}", "stand between the {ref} and the {ref2}",
-                "walk to the space between the {ref} and the {ref2}"),
+    "between": (
+        "go between the {ref} and the {ref2}",
+        "stand between the {ref} and the {ref2}",
+        "walk to the space between the {ref} and the {ref2}",
+    ),
     "past": ("walk past the {ref} and stop", "go past the {ref} and wait there", "continue past the {ref} and stop"),
-    "turn left": ("turn left and move forward {d}", "turn to your left and walk {d}",
-                  "go {d} to your left"),
-    "turn right": ("turn right and move forward {d}", "turn to your right and walk {d}",
-                   "go {d} to your right"),
-    "turn around": ("turn around and move forward {d}", "turn back and walk {d}",
-                    "go {d} behind you"),
+    "turn left": ("turn left and move forward {d}", "turn to your left and walk {d}", "go {d} to your left"),
+    "turn right": ("turn right and move forward {d}", "turn to your right and walk {d}", "go {d} to your right"),
+    "turn around": ("turn around and move forward {d}", "turn back and walk {d}", "go {d} behind you"),
     "straight": ("go straight {d}", "move forward {d}", "walk straight ahead for {d}"),
     "through door": ("go through the door {side}", "walk through the doorway {side}", "exit through the door {side}"),
     "into room": ("go into the room {side}", "enter the room {side}", "walk into the room {side}"),
     "down hallway": ("go down the hallway", "walk to the end of the hallway", "follow the hallway to its end"),
     "nearest corner": ("go to the nearest corner", "walk to the closest corner of the room"),
     "far corner": ("go to the far corner of the room", "walk to the opposite corner of the room"),
-}  # fmt: skip
+}
 
 FAMILY = {
     **{r: "landmark" for r in ("behind", "in front of", "left of", "right of", "next to", "between", "past")},
@@ -78,8 +89,15 @@ class InstructionGenerator:
     """Candidates for one start pose. ``free_reachable(xy) -> bool`` and ``snap(xy) -> xy | None`` come from the
     simulator (static structure, reachability from the start within the local area)."""
 
-    def __init__(self, scene: Scene, position: np.ndarray, yaw: float, local_objects: list[SceneObject],
-                 snap: Callable[[np.ndarray], np.ndarray | None], rng: np.random.Generator) -> None:  # fmt: skip
+    def __init__(
+        self,
+        scene: Scene,
+        position: np.ndarray,
+        yaw: float,
+        local_objects: list[SceneObject],
+        snap: Callable[[np.ndarray], np.ndarray | None],
+        rng: np.random.Generator,
+    ) -> None:
         self.scene, self.position, self.yaw, self.rng, self.snap = scene, position, yaw, rng, snap
         self.objects = local_objects
         self.forward = np.array([np.cos(yaw), np.sin(yaw)])
@@ -177,9 +195,11 @@ class InstructionGenerator:
         if np.linalg.norm(original.target_xy - swap.target_xy) < 1.0:
             return None
         original.counterfactual = {
-            "instruction": swap.instruction, "target_xy": swap.target_xy.tolist(), "referred": swap.referred,
+            "instruction": swap.instruction,
+            "target_xy": swap.target_xy.tolist(),
+            "referred": swap.referred,
             "template_id": swap.template_id,
-        }  # fmt: skip
+        }
         return original
 
     # ---- ego-centric directions ----------------------------------------------------------------------------
@@ -245,8 +265,9 @@ class InstructionGenerator:
                 return None
             room = scene.rooms[current]
             inset = 0.55
-            corners = [np.array([x, y]) for x in (room.x0 + inset, room.x1 - inset)
-                       for y in (room.y0 + inset, room.y1 - inset)]  # fmt: skip
+            corners = [
+                np.array([x, y]) for x in (room.x0 + inset, room.x1 - inset) for y in (room.y0 + inset, room.y1 - inset)
+            ]
             distances = [np.linalg.norm(c - self.position) for c in corners]
             ranked = np.argsort(distances)
             pick = corners[int(ranked[0] if relation == "nearest corner" else ranked[-1])]

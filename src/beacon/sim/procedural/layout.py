@@ -138,8 +138,12 @@ def generate_layout(rng: np.random.Generator) -> Layout:
             doors.append(Door(door_at, at, wall_axis, door_width, (room.index, new_index)))
         walls.append(Wall(wall_axis, at, lo, door_at - door_width / 2))
         walls.append(Wall(wall_axis, at, door_at + door_width / 2, hi))
-    walls += [Wall("x", 0.0, 0.0, width), Wall("x", depth, 0.0, width), Wall("y", 0.0, 0.0, depth),
-              Wall("y", width, 0.0, depth)]  # fmt: skip
+    walls += [
+        Wall("x", 0.0, 0.0, width),
+        Wall("x", depth, 0.0, width),
+        Wall("y", 0.0, 0.0, depth),
+        Wall("y", width, 0.0, depth),
+    ]
     _assign_kinds(rooms, rng)
     return Layout(width, depth, rooms, doors, walls)
 

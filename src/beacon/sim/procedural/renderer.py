@@ -50,8 +50,9 @@ def _box_hits(origin: torch.Tensor, direction: torch.Tensor, lo: torch.Tensor, h
     return t, index, axis.gather(1, index[:, None])[:, 0]
 
 
-def _cylinder_hits(origin: torch.Tensor, direction: torch.Tensor, centre: torch.Tensor, radius: torch.Tensor,
-                   z: torch.Tensor):  # fmt: skip
+def _cylinder_hits(
+    origin: torch.Tensor, direction: torch.Tensor, centre: torch.Tensor, radius: torch.Tensor, z: torch.Tensor
+):
     """Vertical cylinders with top caps. -> t (R,), index (R,), is_cap (R,) bool."""
     rays = direction.shape[0]
     if centre.shape[0] == 0:
@@ -100,9 +101,12 @@ def _outside_tile(corners_cam: torch.Tensor, bounds: tuple[float, float, float, 
     x, y, z = corners_cam.unbind(dim=2)
     x0, x1, y0, y1 = bounds
     return (
-        (z <= 1e-4).all(1) | (x - x0 * z < 0).all(1) | (x - x1 * z > 0).all(1)
-        | (y - y0 * z < 0).all(1) | (y - y1 * z > 0).all(1)
-    )  # fmt: skip
+        (z <= 1e-4).all(1)
+        | (x - x0 * z < 0).all(1)
+        | (x - x1 * z > 0).all(1)
+        | (y - y0 * z < 0).all(1)
+        | (y - y1 * z > 0).all(1)
+    )
 
 
 class Renderer:
@@ -174,11 +178,14 @@ class Renderer:
         lo = torch.cat([centre - radius[:, None], z[:, :1]], dim=1)
         hi = torch.cat([centre + radius[:, None], z[:, 1:]], dim=1)
         return {
-            "centre": centre, "radius": radius, "z": z, "corners": _box_corners(lo, hi),
+            "centre": centre,
+            "radius": radius,
+            "z": z,
+            "corners": _box_corners(lo, hi),
             "colour": torch.as_tensor(np.concatenate([s.cyl_colour, p_colour]), dtype=torch.float32),
             "pattern": torch.as_tensor(np.concatenate([s.cyl_pattern, np.zeros(len(p_radius), dtype=np.int64)])),
             "instance": torch.as_tensor(np.concatenate([s.cyl_instance, p_instance])),
-        }  # fmt: skip
+        }
 
     def _visible(self, origin, rotation, intrinsics, pixels, cylinders):
         """Indices of boxes and cylinders that may appear in a tile of one view."""
@@ -196,9 +203,12 @@ class Renderer:
         t_box, box_hit, box_axis = _box_hits(origin, direction, self.box_min[boxes], self.box_max[boxes])
         box_index = boxes[box_hit] if len(boxes) else box_hit
         t_cyl, cyl_hit, cyl_cap = _cylinder_hits(
-            origin, direction, cylinders["centre"][cyl_subset], cylinders["radius"][cyl_subset],
+            origin,
+            direction,
+            cylinders["centre"][cyl_subset],
+            cylinders["radius"][cyl_subset],
             cylinders["z"][cyl_subset],
-        )  # fmt: skip
+        )
         cyl_index = cyl_subset[cyl_hit] if len(cyl_subset) else cyl_hit
         dz = direction[:, 2]
         safe_dz = torch.where(dz.abs() < 1e-12, torch.full_like(dz, 1e-12), dz)

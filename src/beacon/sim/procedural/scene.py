@@ -125,17 +125,22 @@ class Scene:
         for person in self.pedestrians:
             position = person.positions[min(timestep, len(person.positions) - 1)]
             split = person.height * 0.48
-            for (z0, z1), colour, shrink in (((0.0, split), person.legs, 0.75), ((split, person.height),
-                                                                                   person.torso, 1.0)):  # fmt: skip
+            for (z0, z1), colour, shrink in (
+                ((0.0, split), person.legs, 0.75),
+                ((split, person.height), person.torso, 1.0),
+            ):
                 centres.append(position)
                 radii.append(person.radius * shrink)
                 z.append((z0, z1))
                 colours.append(colour)
                 instances.append(self._pedestrian_instance(person.index))
         return (
-            np.array(centres).reshape(-1, 2), np.array(radii), np.array(z).reshape(-1, 2),
-            np.array(colours).reshape(-1, 3), np.array(instances, dtype=np.int64),
-        )  # fmt: skip
+            np.array(centres).reshape(-1, 2),
+            np.array(radii),
+            np.array(z).reshape(-1, 2),
+            np.array(colours).reshape(-1, 3),
+            np.array(instances, dtype=np.int64),
+        )
 
     def pedestrian_positions(self, timestep: int) -> np.ndarray:
         """(P, 2) floor positions of the pedestrians at ``timestep``."""
@@ -201,8 +206,12 @@ def _try_place(
     if x0 < room.x0 or y0 < room.y0 or x1 > room.x1 or y1 > room.y1:
         return None
     for other in objects:
-        if (x0 - FURNITURE_CLEARANCE < other.x1 and other.x0 < x1 + FURNITURE_CLEARANCE
-                and y0 - FURNITURE_CLEARANCE < other.y1 and other.y0 < y1 + FURNITURE_CLEARANCE):  # fmt: skip
+        if (
+            x0 - FURNITURE_CLEARANCE < other.x1
+            and other.x0 < x1 + FURNITURE_CLEARANCE
+            and y0 - FURNITURE_CLEARANCE < other.y1
+            and other.y0 < y1 + FURNITURE_CLEARANCE
+        ):
             return None
     for door in layout.doors:
         nearest = np.clip([door.x, door.y], [x0, y0], [x1, y1])
@@ -233,8 +242,9 @@ def _furniture_boxes(obj: SceneObject, rng: np.random.Generator) -> list[tuple[n
     return [seat, (lo, hi)]
 
 
-def _static_primitives(layout: Layout, objects: list[SceneObject], rng: np.random.Generator,
-                       instance_classes: dict[int, str]) -> Primitives:  # fmt: skip
+def _static_primitives(
+    layout: Layout, objects: list[SceneObject], rng: np.random.Generator, instance_classes: dict[int, str]
+) -> Primitives:
     box_min, box_max, box_colour, box_pattern, box_instance = [], [], [], [], []
     cyl_center, cyl_radius, cyl_z, cyl_colour, cyl_pattern, cyl_instance = [], [], [], [], [], []
     wall_colour = np.array(rng.uniform(0.72, 0.9, 3))
@@ -267,12 +277,18 @@ def _static_primitives(layout: Layout, objects: list[SceneObject], rng: np.rando
             box_pattern.append(pattern)
             box_instance.append(instance)
     return Primitives(
-        np.array(box_min, dtype=np.float64), np.array(box_max, dtype=np.float64), np.array(box_colour),
-        np.array(box_pattern, dtype=np.int64), np.array(box_instance, dtype=np.int64),
-        np.array(cyl_center, dtype=np.float64).reshape(-1, 2), np.array(cyl_radius, dtype=np.float64),
-        np.array(cyl_z, dtype=np.float64).reshape(-1, 2), np.array(cyl_colour).reshape(-1, 3),
-        np.array(cyl_pattern, dtype=np.int64), np.array(cyl_instance, dtype=np.int64),
-    )  # fmt: skip
+        np.array(box_min, dtype=np.float64),
+        np.array(box_max, dtype=np.float64),
+        np.array(box_colour),
+        np.array(box_pattern, dtype=np.int64),
+        np.array(box_instance, dtype=np.int64),
+        np.array(cyl_center, dtype=np.float64).reshape(-1, 2),
+        np.array(cyl_radius, dtype=np.float64),
+        np.array(cyl_z, dtype=np.float64).reshape(-1, 2),
+        np.array(cyl_colour).reshape(-1, 3),
+        np.array(cyl_pattern, dtype=np.int64),
+        np.array(cyl_instance, dtype=np.int64),
+    )
 
 
 def generate_scene(seed: int, num_pedestrians: tuple[int, int] = (1, 4), timesteps: int = 8) -> Scene:

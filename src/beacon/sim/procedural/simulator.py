@@ -30,10 +30,23 @@ MAX_FAILED_STARTS = 40
 # How often each relation is tried (accepted shares differ: landmark relations fail more often). "behind" and
 # "past" are tried most because they are what occlusion is about.
 RELATION_WEIGHTS = {
-    "behind": 6.0, "past": 3.5, "in front of": 1.0, "left of": 1.2, "right of": 1.2, "next to": 1.0, "between": 1.2,
-    "turn left": 0.5, "turn right": 0.5, "turn around": 0.5, "straight": 0.5,
-    "through door": 1.0, "into room": 1.0, "down hallway": 1.0, "nearest corner": 0.4, "far corner": 0.25,
-}  # fmt: skip
+    "behind": 8.0,
+    "past": 4.0,
+    "in front of": 1.0,
+    "left of": 1.2,
+    "right of": 1.2,
+    "next to": 1.0,
+    "between": 1.2,
+    "turn left": 0.5,
+    "turn right": 0.5,
+    "turn around": 0.5,
+    "straight": 0.5,
+    "through door": 1.0,
+    "into room": 1.0,
+    "down hallway": 1.0,
+    "nearest corner": 0.4,
+    "far corner": 0.25,
+}
 
 
 def scene_seed(seed: int, scene_id: str) -> int:
@@ -54,7 +67,7 @@ class ProceduralSimulator:
         observations_per_scene: dict[str, int] | None = None,
         instructions_per_observation: int = 6,
         timesteps: int = 8,
-        pedestrians: tuple[int, int] = (2, 5),
+        pedestrians: tuple[int, int] = (3, 6),
         cache_scenes: int = 4,
     ) -> None:
         self.seed = seed
@@ -151,8 +164,9 @@ class ProceduralSimulator:
             return None
         return Pose(float(xy[0]), float(xy[1]), float(rng.uniform(-np.pi, np.pi)))
 
-    def _instructions(self, scene_id: str, scene: Scene, free: np.ndarray, start: Pose, timestep: int,
-                      rng: np.random.Generator) -> list[Episode]:  # fmt: skip
+    def _instructions(
+        self, scene_id: str, scene: Scene, free: np.ndarray, start: Pose, timestep: int, rng: np.random.Generator
+    ) -> list[Episode]:
         position = np.array([start.x, start.y])
         from_start = geodesic_distance(free, np.array(self._cell(position, free)), WORLD_CELL).numpy()
         bound = self.grid.extent_m - self.grid.cell_m
@@ -196,12 +210,24 @@ class ProceduralSimulator:
             if swap is not None:
                 swap = {**swap, "referred": [scene.objects[i].name for i in swap["referred"]]}
             meta = {
-                "family": candidate.family, "relation": candidate.relation, "template_id": candidate.template_id,
-                "referred": [scene.objects[i].name for i in candidate.referred], "counterfactual": swap,
-            }  # fmt: skip
+                "family": candidate.family,
+                "relation": candidate.relation,
+                "template_id": candidate.template_id,
+                "referred": [scene.objects[i].name for i in candidate.referred],
+                "counterfactual": swap,
+            }
             window = self._window(free, position, candidate.target_xy, timestep)
-            chosen.append(Episode(scene_id, start, candidate.instruction, tuple(map(float, candidate.target_xy)),
-                                  window, timestep, meta))  # fmt: skip
+            chosen.append(
+                Episode(
+                    scene_id,
+                    start,
+                    candidate.instruction,
+                    tuple(map(float, candidate.target_xy)),
+                    window,
+                    timestep,
+                    meta,
+                )
+            )
         return chosen
 
     def _reachable_by_sight(self, scene_id: str, start: np.ndarray, target: np.ndarray) -> bool:

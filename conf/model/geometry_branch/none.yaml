@@ -1,0 +1,2 @@
+# No geometry branch (the img_only ablation): F_BEV is built from the image branch and M only.
+_target_: beacon.models.bev.none.OffGeometryBranch

@@ -1,0 +1,72 @@
+"""``python -m beacon.inspect [overrides] [json=true]``: what exactly the composed model is.
+
+For each component kind: the chosen name, its class, trainable and frozen parameter counts (an "off" component
+appears under its own name with zero parameters); the output type (heatmap or point) and the training stages.
+Answers "what does this override change?" — compare two invocations.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import Any
+
+from torch import nn
+
+from beacon.geometry import BEVGrid
+from beacon.models.composed import KINDS, build_model, component_names
+
+
+def _counts(module: nn.Module | None, exclude: tuple[nn.Module, ...] = ()) -> tuple[int, int]:
+    if module is None:
+        return 0, 0
+    skip = {id(p) for m in exclude if m is not None for p in m.parameters()}
+    params = [p for p in module.parameters() if id(p) not in skip]
+    return sum(p.numel() for p in params if p.requires_grad), sum(p.numel() for p in params if not p.requires_grad)
+
+
+def describe(cfg) -> dict[str, Any]:
+    """The inspection report of the model the config composes."""
+    grid = BEVGrid(float(cfg.data.grid.extent_m), float(cfg.data.grid.cell_m))
+    model = build_model(cfg.model, grid)
+    modules = model.components()
+    names = component_names(cfg.model)
+    components = {}
+    for kind in KINDS:
+        module = modules[kind]
+        # The VLM's count excludes its pos3d; the head's excludes the fusion decoder it owns.
+        exclude = {"vlm": (modules["pos3d"],), "head": (modules["fusion"],)}.get(kind, ())
+        trainable, frozen = _counts(module, exclude)
+        components[kind] = {
+            "name": names[kind] if module is not None else "none",
+            "class": f"{type(module).__module__}.{type(module).__qualname__}" if module is not None else None,
+            "trainable_params": trainable,
+            "frozen_params": frozen,
+        }
+    return {"components": components, "output": model.head.output, "stages": list(cfg.stages)}
+
+
+def main(argv: list[str] | None = None) -> None:
+    from beacon.cli import parse
+
+    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), {"json": "false"})
+    report = describe(cfg)
+    if options["json"].lower() in ("true", "1", "yes"):
+        print(json.dumps(report, indent=2))
+        return
+    from beacon.terminal import print_table
+
+    rows = [
+        (kind, c["name"], c["class"] or "—", f"{c['trainable_params']:,}", f"{c['frozen_params']:,}")
+        for kind, c in report["components"].items()
+    ]
+    print_table(
+        f"{cfg.experiment_name} / {cfg.ablation_name}: output {report['output']}, stages "
+        f"{' → '.join(report['stages'])}",
+        ("kind", "name", "class", "trainable", "frozen"),
+        rows,
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+"""The composed BEACON model and its builder.
+
+The builder instantiates each component from its config node (``model.<kind>``) and fills constructor arguments
+that only exist at run time — named ``nav_dim`` (the VLM's hidden size D), ``bev_channels``, ``image_channels``,
+``geometry_channels``, ``grid_size``, ``grid_extent_m``, ``grid_cell_m``, ``pos3d`` and ``fusion`` — into every
+constructor that declares them and whose config does not set them. So a new component states what it needs by
+naming it, and no edit elsewhere is needed to plug it in.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from hydra.utils import get_class
+from omegaconf import DictConfig, OmegaConf
+from torch import nn
+
+from beacon.geometry import BEVGrid
+from beacon.models.bev.encoder import BEVEncoder
+from beacon.models.bev.none import is_off
+from beacon.models.kinds import HeadOutput, VLMOutput
+
+KINDS = ("vlm", "pos3d", "image_branch", "geometry_branch", "gate", "fusion", "head", "loss")
+
+
+class CompositionError(ValueError):
+    """A combination of components that cannot work together, with the reason."""
+
+
+def instantiate_with(node: DictConfig | dict, context: dict[str, Any]) -> Any:
+    """Instantiate ``node`` (with ``_target_``), adding the context values its constructor declares."""
+    spec = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node)
+    cls = get_class(spec.pop("_target_"))
+    accepted = inspect.signature(cls.__init__).parameters
+    extra = {k: v for k, v in context.items() if k in accepted and k not in spec}
+    return cls(**spec, **extra)
+
+
+@dataclass
+class ModelOutput:
+    vlm: VLMOutput
+    head: HeadOutput | None
+
+
+class BeaconModel(nn.Module):
+    """Ego-Aligned VLM → (Geometry-Aware BEV encoder) → head; ``loss`` scores the head's output (Stage 2)."""
+
+    def __init__(
+        self,
+        vlm: nn.Module,
+        head: nn.Module,
+        loss: nn.Module,
+        bev_encoder: BEVEncoder | None,
+        names: dict[str, str] | None = None,
+    ) -> None:
+        super().__init__()
+        self.vlm = vlm
+        self.bev_encoder = bev_encoder
+        self.head = head
+        self.loss = loss
+        self.names = names or {}
+
+    def forward(self, batch: dict) -> ModelOutput:
+        vlm = self.vlm(batch)
+        bev = None
+        if self.bev_encoder is not None:
+            bev = self.bev_encoder(batch["rgb"], batch["depth"], batch["intrinsics"], batch["cam_to_agent"])
+        return ModelOutput(vlm, self.head(vlm.nav, vlm.hidden, vlm.hidden_mask, bev))
+
+    def predict_xy(self, output: ModelOutput) -> torch.Tensor:
+        """(B, 2) agent-frame navigation targets in metres."""
+        return self.head.predict_xy(output.head)
+
+    def components(self) -> dict[str, nn.Module | None]:
+        """kind -> module (None for a kind that is off), for inspection."""
+        encoder = self.bev_encoder
+        return {
+            "vlm": self.vlm,
+            "pos3d": self.vlm.pos3d,
+            "image_branch": encoder.image_branch if encoder is not None else None,
+            "geometry_branch": encoder.geometry_branch if encoder is not None else None,
+            "gate": encoder.gate if encoder is not None else None,
+            "fusion": getattr(self.head, "fusion", None),
+            "head": self.head,
+            "loss": self.loss,
+        }
+
+
+def check_composition(model_cfg: DictConfig) -> None:
+    """Refuse combinations that cannot train, with the reason (raised before anything heavy is built)."""
+    head = get_class(model_cfg.head._target_)
+    loss = get_class(model_cfg.loss._target_)
+    if getattr(loss, "requires", None) not in (None, head.output):
+        raise CompositionError(
+            f"loss {model_cfg.loss._target_} needs a {loss.requires} head, but head "
+            f"{model_cfg.head._target_} outputs a {head.output}"
+        )
+    branches_off = [is_off(get_class(model_cfg[k]._target_)) for k in ("image_branch", "geometry_branch")]
+    if head.uses_bev and all(branches_off):
+        raise CompositionError(f"head {model_cfg.head._target_} uses F_BEV, but both BEV branches are off")
+
+
+def build_model(model_cfg: DictConfig, grid: BEVGrid) -> BeaconModel:
+    """The model described by the ``model`` config subtree on ``grid``."""
+    check_composition(model_cfg)
+    context: dict[str, Any] = {"grid_extent_m": grid.extent_m, "grid_cell_m": grid.cell_m, "grid_size": grid.size}
+    pos3d = instantiate_with(model_cfg.pos3d, context)
+    vlm = instantiate_with(model_cfg.vlm, {**context, "pos3d": pos3d})
+    context["nav_dim"] = vlm.hidden_size
+
+    head_cls = get_class(model_cfg.head._target_)
+    encoder = None
+    if head_cls.uses_bev:
+        image = instantiate_with(model_cfg.image_branch, context)
+        geometry = instantiate_with(model_cfg.geometry_branch, context)
+        gate_context = {**context, "image_channels": image.out_channels, "geometry_channels": geometry.out_channels}
+        gate = instantiate_with(model_cfg.gate, gate_context)
+        encoder = BEVEncoder(image, geometry, gate, grid.extent_m, grid.cell_m)
+        context["bev_channels"] = encoder.out_channels
+        context["fusion"] = instantiate_with(model_cfg.fusion, context)
+    head = instantiate_with(model_cfg.head, context)
+    loss = instantiate_with(model_cfg.loss, context)
+    return BeaconModel(vlm, head, loss, encoder, component_names(model_cfg))
+
+
+def component_names(model_cfg: DictConfig) -> dict[str, str]:
+    """kind -> registered name of the class its config node targets."""
+    from beacon import registry
+
+    by_path = {e.import_path: e.name for e in registry.entries()}
+    return {kind: by_path.get(str(model_cfg[kind]._target_), str(model_cfg[kind]._target_)) for kind in KINDS}

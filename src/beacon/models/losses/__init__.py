@@ -1,0 +1,1 @@
+"""Training objectives: region BCE (heatmaps), point regression, language modelling (Stage 1)."""

@@ -1,0 +1,26 @@
+"""``loss=point``: smooth-L1 between the regressed point and the target (point heads)."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from beacon.models.kinds import HeadOutput
+from beacon.registry import register
+
+
+@register("loss", "point")
+class PointLoss(nn.Module):
+    """Smooth-L1 (``beta`` metres) on agent-frame xy, summed over x and y, mean over the batch."""
+
+    requires = "point"
+
+    def __init__(self, beta: float = 0.5) -> None:
+        super().__init__()
+        self.beta = beta
+
+    def forward(self, output: HeadOutput, batch: dict) -> torch.Tensor:
+        if output.kind != "point":
+            raise ValueError(f"loss=point needs a point head, got a {output.kind} head; use loss=region_bce")
+        target = batch["target_xy"].to(output.xy.dtype)
+        return nn.functional.smooth_l1_loss(output.xy, target, beta=self.beta, reduction="none").sum(-1).mean()

@@ -1,0 +1,160 @@
+"""Composition: every experiment × ablation composes and builds, each ablation changes what it says, the full
+tiny model trains a step on a real batch, and impossible combinations are refused with the reason."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from beacon.config import CONFIG_DIR, compose
+from beacon.data.datamodule import collate
+from beacon.data.store import open_split
+from beacon.geometry import BEVGrid
+from beacon.inspect import describe
+from beacon.models.composed import CompositionError, build_model
+from tests.data.conftest import build_tiny
+
+ABLATIONS = sorted(p.stem for p in (CONFIG_DIR / "ablation").glob("*.yaml"))
+EXPERIMENTS = ["full", "vlm_point_head"]
+GRID = BEVGrid(6.4, 0.2)
+
+
+def report(*overrides: str) -> dict:
+    return describe(compose(list(overrides)))
+
+
+@pytest.fixture(scope="module")
+def full_report() -> dict:
+    return report("experiment=full")
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+@pytest.mark.parametrize("ablation", ABLATIONS)
+def test_every_row_composes_and_builds(experiment: str, ablation: str) -> None:
+    cfg = compose([f"experiment={experiment}", f"+ablation={ablation}"])
+    assert cfg.ablation_name == ablation
+    if (experiment, ablation) == ("vlm_point_head", "no_bev_encoder"):
+        with pytest.raises(CompositionError, match="needs a point head"):  # a heatmap head with the point loss
+            build_model(cfg.model, GRID)
+        return
+    build_model(cfg.model, GRID)
+
+
+def _names(rep: dict) -> dict:
+    return {kind: c["name"] for kind, c in rep["components"].items()}
+
+
+@pytest.mark.parametrize(
+    ("ablation", "changed", "output", "stages"),
+    [
+        ("none", {}, "heatmap", ["stage1", "stage2"]),
+        ("no_stage1", {}, "heatmap", ["stage2"]),
+        ("no_3dpe", {"pos3d": "none"}, "heatmap", ["stage1", "stage2"]),
+        ("no_stage1_no_3dpe", {"pos3d": "none"}, "heatmap", ["stage2"]),
+        (
+            "no_bev_encoder",
+            {
+                "head": "mlp_heatmap",
+                "image_branch": "none",
+                "geometry_branch": "none",
+                "gate": "none",
+                "fusion": "none",
+            },
+            "heatmap",
+            ["stage1", "stage2"],
+        ),
+        ("no_bev_output", {"head": "point_xattn", "loss": "point", "fusion": "none"}, "point", ["stage1", "stage2"]),
+        (
+            "no_bev",
+            {
+                "head": "point_mlp",
+                "loss": "point",
+                "image_branch": "none",
+                "geometry_branch": "none",
+                "gate": "none",
+                "fusion": "none",
+            },
+            "point",
+            ["stage1", "stage2"],
+        ),
+        ("img_only", {"geometry_branch": "none", "gate": "identity"}, "heatmap", ["stage1", "stage2"]),
+        ("geom_only", {"image_branch": "none", "gate": "identity"}, "heatmap", ["stage1", "stage2"]),
+        ("no_gate", {"gate": "identity"}, "heatmap", ["stage1", "stage2"]),
+    ],
+)
+def test_each_ablation_changes_exactly_what_it_says(full_report, ablation, changed, output, stages) -> None:
+    rep = report("experiment=full", f"+ablation={ablation}")
+    full, mine = _names(full_report), _names(rep)
+    assert {k: v for k, v in mine.items() if full[k] != v} == changed
+    assert rep["output"] == output and rep["stages"] == stages
+    for kind, name in changed.items():
+        if name == "none":
+            assert rep["components"][kind]["trainable_params"] == 0 and rep["components"][kind]["frozen_params"] == 0
+
+
+def test_vlm_point_head_is_table_one_baseline() -> None:
+    rep = report("experiment=vlm_point_head")
+    assert _names(rep)["head"] == "point_mlp" and _names(rep)["pos3d"] == "none"
+    assert rep["output"] == "point" and rep["stages"] == ["stage2"]
+
+
+def test_inspect_cli_json() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "beacon.inspect", "experiment=full", "+ablation=no_gate", "json=true"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    rep = json.loads(out.stdout)
+    assert set(rep["components"]) == {
+        "vlm",
+        "pos3d",
+        "image_branch",
+        "geometry_branch",
+        "gate",
+        "fusion",
+        "head",
+        "loss",
+    }
+    assert rep["components"]["gate"]["name"] == "identity" and rep["output"] == "heatmap"
+    for component in rep["components"].values():
+        assert set(component) == {"name", "class", "trainable_params", "frozen_params"}
+
+
+def test_incompatible_combinations_are_refused() -> None:
+    with pytest.raises(CompositionError, match="needs a point head"):
+        build_model(compose(["experiment=full", "model/loss=point"]).model, GRID)
+    with pytest.raises(CompositionError, match="needs a heatmap head"):
+        build_model(compose(["experiment=full", "model/head=point_mlp"]).model, GRID)
+    cfg = compose(["experiment=full", "model/image_branch=none", "model/geometry_branch=none", "model/gate=identity"])
+    with pytest.raises(CompositionError, match="both BEV branches are off"):
+        build_model(cfg.model, GRID)
+
+
+@pytest.fixture(scope="module")
+def real_batch(tmp_path_factory) -> dict:
+    root = build_tiny(tmp_path_factory.mktemp("model_data") / "data")
+    dataset = open_split(Path(root), "train")
+    return collate([dataset[i] for i in range(4)])
+
+
+@pytest.mark.parametrize("ablation", ["none", "no_bev_output", "no_bev"])
+def test_full_tiny_model_trains_a_step_on_a_real_batch(real_batch, ablation: str) -> None:
+    torch.manual_seed(0)
+    cfg = compose(["experiment=full", f"+ablation={ablation}"])
+    model = build_model(cfg.model, GRID)
+    output = model(real_batch)
+    loss = model.loss(output.head, real_batch)
+    assert torch.isfinite(loss)
+    loss.backward()
+    for name, parameter in model.named_parameters():
+        if parameter.requires_grad:
+            assert parameter.grad is not None, f"{name} got no gradient"
+    xy = model.predict_xy(output)
+    assert xy.shape == (4, 2) and torch.isfinite(xy).all()
