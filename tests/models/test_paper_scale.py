@@ -32,12 +32,28 @@ def test_paper_config() -> None:
 def test_internvl2_2b_sized_vlm_on_the_meta_device() -> None:
     """InternViT-300M-448px + an InternLM2-1.8B-shaped language model (as transformers' converter maps it to Llama)."""
     tokenizer = build_tokenizer()
-    vision = InternVLVisionConfig(hidden_size=1024, num_hidden_layers=24, num_attention_heads=16, intermediate_size=4096,
-                                  image_size=[448, 448], patch_size=[14, 14])  # fmt: skip
-    text = LlamaConfig(hidden_size=2048, num_hidden_layers=24, num_attention_heads=16, num_key_value_heads=8,
-                       intermediate_size=8192, vocab_size=92553, tie_word_embeddings=False)  # fmt: skip
-    config = InternVLConfig(vision_config=vision.to_dict(), text_config=text.to_dict(),
-                            image_token_id=tokenizer.convert_tokens_to_ids(IMAGE_TOKEN))  # fmt: skip
+    vision = InternVLVisionConfig(
+        hidden_size=1024,
+        num_hidden_layers=24,
+        num_attention_heads=16,
+        intermediate_size=4096,
+        image_size=[448, 448],
+        patch_size=[14, 14],
+    )
+    text = LlamaConfig(
+        hidden_size=2048,
+        num_hidden_layers=24,
+        num_attention_heads=16,
+        num_key_value_heads=8,
+        intermediate_size=8192,
+        vocab_size=92553,
+        tie_word_embeddings=False,
+    )
+    config = InternVLConfig(
+        vision_config=vision.to_dict(),
+        text_config=text.to_dict(),
+        image_token_id=tokenizer.convert_tokens_to_ids(IMAGE_TOKEN),
+    )
     with torch.device("meta"):
         model = InternVLForConditionalGeneration(config)
         vlm = EgoAlignedVLM(model, tokenizer, MLPPositionEncoding3D(1024), lora_rank=16, lora_alpha=256)
