@@ -33,11 +33,9 @@ format: setup
 bench: setup
 	$(PY) experiments/benchmarks/bev_pool.py --write docs/benchmarks.md
 
+# The main job on the embedded default: builds the dataset if missing, trains both stages, evaluates, prints the table.
 demo: setup
-	@echo "make demo arrives with training (issue: two-stage training and evaluation)."
-	@echo "Until then, this checks the installation:"
-	$(PY) -m beacon.doctor
-	$(PY) -m beacon.registry
+	$(PY) -m beacon.train experiment=full
 
 clean:
 	rm -rf runs multirun outputs .pytest_cache

@@ -6,6 +6,7 @@ defaults:
   - hydra: default
   - trainer: default
   - logger: csv
+  - optim: tiny
   - data: procedural
   - model/scatter: torch
   - model/vlm: tiny

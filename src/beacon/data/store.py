@@ -119,7 +119,7 @@ class SplitDataset(Sequence):
         if self._cached is not None and self._cached[0] == index:
             return self._cached[1]
         self._verify_chunk(index)
-        item = self._items[index]
+        item = dict(self._items[index])  # litdata may hand out the same object again: never mutate it
         item["meta"] = json.loads(item["meta"])
         self._cached = (index, item)
         return item

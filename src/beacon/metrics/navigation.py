@@ -65,7 +65,7 @@ def summarise(hits: dict[str, np.ndarray], thresholds: Sequence[float] = THRESHO
     out = {key: float(100.0 * value.mean()) if len(value) else float("nan") for key, value in hits.items()}
     for name in ("geo_acc", "euc_acc", "geo_acc_snap"):
         out[f"{name}_mean"] = float(np.mean([out[f"{name}@{t}"] for t in thresholds]))
-    out["count"] = int(len(hits["sir"]))
+    out["count"] = len(hits["sir"])
     return out
 
 

@@ -103,12 +103,22 @@ def check_composition(model_cfg: DictConfig) -> None:
         raise CompositionError(f"head {model_cfg.head._target_} uses F_BEV, but both BEV branches are off")
 
 
+def grid_context(grid: BEVGrid) -> dict[str, Any]:
+    return {"grid_extent_m": grid.extent_m, "grid_cell_m": grid.cell_m, "grid_size": grid.size}
+
+
+def build_vlm(model_cfg: DictConfig, grid: BEVGrid) -> nn.Module:
+    """The Ego-Aligned VLM (with its 3D position encoding) alone: what Stage 1 trains."""
+    context = grid_context(grid)
+    pos3d = instantiate_with(model_cfg.pos3d, context)
+    return instantiate_with(model_cfg.vlm, {**context, "pos3d": pos3d})
+
+
 def build_model(model_cfg: DictConfig, grid: BEVGrid) -> BeaconModel:
     """The model described by the ``model`` config subtree on ``grid``."""
     check_composition(model_cfg)
-    context: dict[str, Any] = {"grid_extent_m": grid.extent_m, "grid_cell_m": grid.cell_m, "grid_size": grid.size}
-    pos3d = instantiate_with(model_cfg.pos3d, context)
-    vlm = instantiate_with(model_cfg.vlm, {**context, "pos3d": pos3d})
+    context = grid_context(grid)
+    vlm = build_vlm(model_cfg, grid)
     context["nav_dim"] = vlm.hidden_size
 
     head_cls = get_class(model_cfg.head._target_)

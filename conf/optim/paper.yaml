@@ -1,0 +1,15 @@
+# The paper (§V-D): one epoch per stage, AdamW; Stage 1 lr 3e-5; Stage 2 base lr 2e-5 with a 5× multiplier for the
+# BEV encoder and the post-fusion decoder; batch 4 with gradient accumulation 2 (set trainer.accumulate_grad_batches=2).
+stage1:
+  lr: 3.0e-5
+  weight_decay: 0.0
+  warmup_steps: 100
+  max_steps: -1          # -1: one epoch
+  batch_size: 4
+stage2:
+  lr: 2.0e-5
+  bev_lr_multiplier: 5.0
+  weight_decay: 0.0
+  warmup_steps: 100
+  max_steps: -1
+  batch_size: 4

@@ -1,0 +1,15 @@
+# Tiny preset on 2 CPU cores: from-scratch models need a far larger learning rate than LoRA on a pretrained VLM.
+# Steps are optimiser steps; batch_size per step (accumulate_grad_batches multiplies it).
+stage1:
+  lr: 5.0e-4
+  weight_decay: 0.01
+  warmup_steps: 20
+  max_steps: 150
+  batch_size: 16
+stage2:
+  lr: 5.0e-4
+  bev_lr_multiplier: 5.0
+  weight_decay: 0.01
+  warmup_steps: 20
+  max_steps: 150
+  batch_size: 8

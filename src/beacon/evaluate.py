@@ -1,0 +1,108 @@
+"""Evaluating a model on a split: predictions, the navigation metrics (full set and occluded subset), a table and
+pictures, written into a run folder. Used at the end of ``beacon.train`` and by ``beacon.eval``.
+
+Writes ``metrics.json`` (``{"val": {...}, "val_occluded": {...}, "provenance": {...}}``, metrics in percent plus
+the sample count), ``eval/predictions.jsonl`` (``sample_id``, ``pred_xy``, ``target_xy``, ``occluded``),
+``eval/table.md`` and ``eval/viz/{best,median,worst}.png``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from beacon.data.datamodule import collate
+from beacon.data.store import MANIFEST, SplitDataset
+from beacon.geometry import BEVGrid
+from beacon.metrics.navigation import PROTOCOL_VERSION, per_sample, summarise
+
+TABLE_KEYS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
+
+
+def _sha(path: Path | None) -> str | None:
+    if path is None or not Path(path).is_file():
+        return None
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = None) -> dict[str, Any]:
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
+                                cwd=Path(__file__).parent).stdout.strip() or None  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    config_hash = hashlib.sha256(json.dumps(model_config, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return {"git_commit": commit, "config_hash": config_hash, "checkpoint_hash": _sha(checkpoint),
+            "data_manifest_hash": _sha(Path(data_root) / MANIFEST), "protocol_version": PROTOCOL_VERSION}  # fmt: skip
+
+
+@torch.no_grad()
+def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any]:
+    """Run the model over a split in order: predicted and target points, maps, occlusion flags, ids."""
+    model.eval()
+    loader = DataLoader(dataset, batch_size=batch_size, shuffle=False, collate_fn=collate)
+    pred, target, traversable, occluded, ids = [], [], [], [], []
+    for batch in loader:
+        pred.append(model.predict_xy(model(batch)).float())
+        target.append(batch["target_xy"])
+        traversable.append(batch["traversable"])
+        occluded.append(batch["occluded"])
+        ids += batch["sample_id"]
+    return {"pred": torch.cat(pred), "target": torch.cat(target), "traversable": torch.cat(traversable),
+            "occluded": torch.cat(occluded), "sample_id": ids}  # fmt: skip
+
+
+def table(metrics: dict[str, dict]) -> str:
+    header = "| subset | n | " + " | ".join(TABLE_KEYS) + " |"
+    lines = [header, "|---|---:|" + "---:|" * len(TABLE_KEYS)]
+    for subset in ("val", "val_occluded"):
+        m = metrics[subset]
+        lines.append(f"| {subset} | {m['count']} | " + " | ".join(f"{m[k]:.2f}" for k in TABLE_KEYS) + " |")
+    return "\n".join(lines)
+
+
+def evaluate(model, dataset: SplitDataset, out_dir: str | Path, provenance_info: dict[str, Any],
+             batch_size: int = 16) -> dict[str, Any]:  # fmt: skip
+    """Evaluate and write the run's evaluation files; returns the metrics.json content."""
+    out = Path(out_dir)
+    grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
+    result = predict(model, dataset, batch_size)
+    hits = per_sample(result["pred"], result["target"], result["traversable"], grid)
+    occluded = result["occluded"].numpy()
+    metrics = {
+        "val": summarise(hits),
+        "val_occluded": summarise({k: v[occluded] for k, v in hits.items()}),
+        "provenance": provenance_info,
+    }
+    (out / "eval").mkdir(parents=True, exist_ok=True)
+    with open(out / "eval" / "predictions.jsonl", "w") as handle:
+        for k, sample_id in enumerate(result["sample_id"]):
+            handle.write(json.dumps({"sample_id": sample_id, "pred_xy": result["pred"][k].tolist(),
+                                     "target_xy": result["target"][k].tolist(), "occluded": bool(occluded[k])}) + "\n")  # fmt: skip
+    (out / "eval" / "table.md").write_text(table(metrics) + "\n")
+    temporary = out / ".metrics.json.tmp"
+    temporary.write_text(json.dumps(metrics, indent=1))
+    temporary.replace(out / "metrics.json")
+    _pictures(model, dataset, result, out / "eval" / "viz")
+    return metrics
+
+
+@torch.no_grad()
+def _pictures(model, dataset: SplitDataset, result: dict, folder: Path) -> None:
+    from beacon.viz.prediction import render_prediction
+
+    error = torch.linalg.vector_norm(result["pred"] - result["target"], dim=1).numpy()
+    order = np.argsort(error)
+    for name, index in (("best", order[0]), ("median", order[len(order) // 2]), ("worst", order[-1])):
+        sample = dataset[int(index)]
+        output = model(collate([sample]))
+        probability = torch.sigmoid(output.head.logits[0]).numpy() if output.head.logits is not None else None
+        render_prediction(sample, result["pred"][index].numpy(), probability, folder / f"{name}.png",
+                          title=f"{name}: error {error[index]:.2f} m")  # fmt: skip

@@ -1,0 +1,87 @@
+"""The two LightningModules. Each receives the resolved model config subtree and the grid, saves them in its
+checkpoint (``save_hyperparameters``), and rebuilds its model from them — so a checkpoint rebuilds the exact model
+without Hydra and without today's defaults.
+
+- :class:`Stage1Module`: instruction tuning of the Ego-Aligned VLM with the language-modelling loss on the
+  auto-derived Stage-1 answers.
+- :class:`Stage2Module`: the affordance predictor; the BEV encoder and the post-fusion decoder (the head) learn at
+  ``bev_lr_multiplier`` × the base learning rate; validation computes the navigation metrics.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import lightning as L
+import torch
+from omegaconf import OmegaConf
+
+from beacon.geometry import BEVGrid
+from beacon.lit.schedule import warmup_cosine
+from beacon.metrics import NavigationMetric
+from beacon.models.composed import build_model, build_vlm
+from beacon.models.losses.lm import LanguageModellingLoss
+
+
+class _Stage(L.LightningModule):
+    def __init__(self, model_config: dict[str, Any], grid: dict[str, float], optim: dict[str, Any]) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        self.grid = BEVGrid(float(grid["extent_m"]), float(grid["cell_m"]))
+        self.optim = optim
+
+    def _parameter_groups(self) -> list[dict[str, Any]]:
+        return [{"params": [p for p in self.parameters() if p.requires_grad], "lr": self.optim["lr"]}]
+
+    def configure_optimizers(self):
+        optimizer = torch.optim.AdamW(self._parameter_groups(), weight_decay=float(self.optim["weight_decay"]))
+        total = int(self.trainer.estimated_stepping_batches)
+        scheduler = warmup_cosine(optimizer, int(self.optim["warmup_steps"]), total)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
+
+
+class Stage1Module(_Stage):
+    """Stage 1: the VLM alone, LM loss on the answer tokens."""
+
+    def __init__(self, model_config: dict[str, Any], grid: dict[str, float], optim: dict[str, Any]) -> None:
+        super().__init__(model_config, grid, optim)
+        self.vlm = build_vlm(OmegaConf.create(model_config), self.grid)
+        self.loss = LanguageModellingLoss()
+
+    def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
+        loss = self.loss(self.vlm(batch, answers=batch["stage1_answer"]), batch)
+        self.log("stage1/loss", loss, prog_bar=True, batch_size=len(batch["instruction"]))
+        return loss
+
+
+class Stage2Module(_Stage):
+    """Stage 2: the whole affordance predictor; validation logs GeoAcc / EucAcc / SIR."""
+
+    def __init__(self, model_config: dict[str, Any], grid: dict[str, float], optim: dict[str, Any]) -> None:
+        super().__init__(model_config, grid, optim)
+        self.model = build_model(OmegaConf.create(model_config), self.grid)
+        self.val_metric = NavigationMetric(self.grid.extent_m, self.grid.cell_m)
+
+    def _parameter_groups(self) -> list[dict[str, Any]]:
+        fast = [m for m in (self.model.bev_encoder, self.model.head) if m is not None]
+        fast_ids = {id(p) for m in fast for p in m.parameters()}
+        base = [p for p in self.parameters() if p.requires_grad and id(p) not in fast_ids]
+        boosted = [p for m in fast for p in m.parameters() if p.requires_grad]
+        lr = float(self.optim["lr"])
+        return [{"params": base, "lr": lr}, {"params": boosted, "lr": lr * float(self.optim["bev_lr_multiplier"])}]
+
+    def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
+        output = self.model(batch)
+        loss = self.model.loss(output.head, batch)
+        self.log("stage2/loss", loss, prog_bar=True, batch_size=len(batch["instruction"]))
+        return loss
+
+    def validation_step(self, batch: dict, batch_index: int) -> None:
+        xy = self.model.predict_xy(self.model(batch))
+        self.val_metric.update(xy, batch["target_xy"], batch["traversable"])
+
+    def on_validation_epoch_end(self) -> None:
+        scores = self.val_metric.compute()
+        self.val_metric.reset()
+        for key in ("geo_acc_mean", "euc_acc_mean", "sir"):
+            self.log(f"val/{key}", scores[key])

@@ -1,0 +1,51 @@
+"""End to end: `python -m beacon.train experiment=smoke` trains both stages, evaluates, and writes the run folder;
+a re-run of the finished job is skipped."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import torch
+
+from beacon.evaluate import TABLE_KEYS
+from beacon.lit.stages import Stage2Module
+
+
+def test_smoke_run(tmp_path) -> None:
+    run_dir = tmp_path / "run"
+    # Stage 2 at learning rate 0 leaves the VLM as Stage 1 handed it over, so the hand-over can be checked exactly.
+    command = [
+        sys.executable,
+        "-m",
+        "beacon.train",
+        "experiment=smoke",
+        f"paths.data_dir={tmp_path / 'data'}",
+        f"hydra.run.dir={run_dir}",
+        "optim.stage2.lr=0.0",
+    ]
+    out = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["val"]["count"] == 12 and 0 < metrics["val_occluded"]["count"] <= 12
+    for subset in ("val", "val_occluded"):
+        for key in (*TABLE_KEYS, "geo_acc@0.5", "geo_acc@1.0", "geo_acc@1.5", "euc_acc@1.0", "geo_acc_snap@1.5"):
+            assert 0.0 <= metrics[subset][key] <= 100.0, key
+    assert set(metrics["provenance"]) == {"git_commit", "config_hash", "checkpoint_hash", "data_manifest_hash",
+                                          "protocol_version"}  # fmt: skip
+    predictions = [json.loads(line) for line in (run_dir / "eval" / "predictions.jsonl").read_text().splitlines()]
+    assert len(predictions) == 12 and set(predictions[0]) == {"sample_id", "pred_xy", "target_xy", "occluded"}
+    assert "geo_acc_mean" in (run_dir / "eval" / "table.md").read_text() and "geo_acc_mean" in out.stdout
+    assert {p.name for p in (run_dir / "eval" / "viz").glob("*.png")} == {"best.png", "median.png", "worst.png"}
+    for stage in ("stage1", "stage2"):
+        assert (run_dir / stage / "checkpoints" / "last.ckpt").is_file()
+    # The checkpoint rebuilds the exact model from the config saved in it, without Hydra.
+    checkpoint = torch.load(run_dir / "stage2" / "checkpoints" / "last.ckpt", weights_only=True, map_location="cpu")
+    module = Stage2Module(**checkpoint["hyper_parameters"])
+    module.load_state_dict(checkpoint["state_dict"])
+    stage1 = torch.load(run_dir / "stage1" / "checkpoints" / "last.ckpt", weights_only=True, map_location="cpu")
+    handed_over = {k.removeprefix("vlm."): v for k, v in stage1["state_dict"].items() if k.startswith("vlm.")}
+    assert handed_over and all(torch.equal(module.model.vlm.state_dict()[k], v) for k, v in handed_over.items())
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and "skipping" in again.stdout
