@@ -34,13 +34,22 @@ def _sha(path: Path | None) -> str | None:
 
 def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = None) -> dict[str, Any]:
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
-                                cwd=Path(__file__).parent).stdout.strip() or None  # fmt: skip
+        commit = (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, cwd=Path(__file__).parent
+            ).stdout.strip()
+            or None
+        )
     except (OSError, subprocess.SubprocessError):
         commit = None
     config_hash = hashlib.sha256(json.dumps(model_config, sort_keys=True, default=str).encode()).hexdigest()[:16]
-    return {"git_commit": commit, "config_hash": config_hash, "checkpoint_hash": _sha(checkpoint),
-            "data_manifest_hash": _sha(Path(data_root) / MANIFEST), "protocol_version": PROTOCOL_VERSION}  # fmt: skip
+    return {
+        "git_commit": commit,
+        "config_hash": config_hash,
+        "checkpoint_hash": _sha(checkpoint),
+        "data_manifest_hash": _sha(Path(data_root) / MANIFEST),
+        "protocol_version": PROTOCOL_VERSION,
+    }
 
 
 @torch.no_grad()
@@ -55,8 +64,13 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
         traversable.append(batch["traversable"])
         occluded.append(batch["occluded"])
         ids += batch["sample_id"]
-    return {"pred": torch.cat(pred), "target": torch.cat(target), "traversable": torch.cat(traversable),
-            "occluded": torch.cat(occluded), "sample_id": ids}  # fmt: skip
+    return {
+        "pred": torch.cat(pred),
+        "target": torch.cat(target),
+        "traversable": torch.cat(traversable),
+        "occluded": torch.cat(occluded),
+        "sample_id": ids,
+    }
 
 
 def table(metrics: dict[str, dict]) -> str:
@@ -68,8 +82,9 @@ def table(metrics: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def evaluate(model, dataset: SplitDataset, out_dir: str | Path, provenance_info: dict[str, Any],
-             batch_size: int = 16) -> dict[str, Any]:  # fmt: skip
+def evaluate(
+    model, dataset: SplitDataset, out_dir: str | Path, provenance_info: dict[str, Any], batch_size: int = 16
+) -> dict[str, Any]:
     """Evaluate and write the run's evaluation files; returns the metrics.json content."""
     out = Path(out_dir)
     grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
@@ -84,8 +99,17 @@ def evaluate(model, dataset: SplitDataset, out_dir: str | Path, provenance_info:
     (out / "eval").mkdir(parents=True, exist_ok=True)
     with open(out / "eval" / "predictions.jsonl", "w") as handle:
         for k, sample_id in enumerate(result["sample_id"]):
-            handle.write(json.dumps({"sample_id": sample_id, "pred_xy": result["pred"][k].tolist(),
-                                     "target_xy": result["target"][k].tolist(), "occluded": bool(occluded[k])}) + "\n")  # fmt: skip
+            handle.write(
+                json.dumps(
+                    {
+                        "sample_id": sample_id,
+                        "pred_xy": result["pred"][k].tolist(),
+                        "target_xy": result["target"][k].tolist(),
+                        "occluded": bool(occluded[k]),
+                    }
+                )
+                + "\n"
+            )
     (out / "eval" / "table.md").write_text(table(metrics) + "\n")
     temporary = out / ".metrics.json.tmp"
     temporary.write_text(json.dumps(metrics, indent=1))
@@ -104,5 +128,10 @@ def _pictures(model, dataset: SplitDataset, result: dict, folder: Path) -> None:
         sample = dataset[int(index)]
         output = model(collate([sample]))
         probability = torch.sigmoid(output.head.logits[0]).numpy() if output.head.logits is not None else None
-        render_prediction(sample, result["pred"][index].numpy(), probability, folder / f"{name}.png",
-                          title=f"{name}: error {error[index]:.2f} m")  # fmt: skip
+        render_prediction(
+            sample,
+            result["pred"][index].numpy(),
+            probability,
+            folder / f"{name}.png",
+            title=f"{name}: error {error[index]:.2f} m",
+        )

@@ -38,8 +38,12 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     L.seed_everything(int(cfg.seed), workers=True)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    data = BeaconDataModule(str(cfg.data.root), num_workers=int(cfg.data.loader.num_workers),
-                            build_if_missing=bool(cfg.data.loader.build_if_missing), build_config=cfg.data)  # fmt: skip
+    data = BeaconDataModule(
+        str(cfg.data.root),
+        num_workers=int(cfg.data.loader.num_workers),
+        build_if_missing=bool(cfg.data.loader.build_if_missing),
+        build_config=cfg.data,
+    )
     data.prepare_data()
     data.setup()
     model_config = OmegaConf.to_container(cfg.model, resolve=True)
@@ -52,14 +56,24 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         if stage == "stage2" and vlm_state is not None:
             module.model.vlm.load_state_dict(vlm_state)
         checkpoints = ModelCheckpoint(dirpath=run_dir / stage / "checkpoints", save_last=True)
-        trainer = instantiate(cfg.trainer, max_steps=int(optim["max_steps"]), default_root_dir=str(run_dir / stage),
-                              logger=instantiate(cfg.logger, save_dir=str(run_dir / stage)), callbacks=[checkpoints],
-                              limit_val_batches=0, num_sanity_val_steps=0)  # fmt: skip
+        trainer = instantiate(
+            cfg.trainer,
+            max_steps=int(optim["max_steps"]),
+            default_root_dir=str(run_dir / stage),
+            logger=instantiate(cfg.logger, save_dir=str(run_dir / stage)),
+            callbacks=[checkpoints],
+            limit_val_batches=0,
+            num_sanity_val_steps=0,
+        )
         trainer.fit(module, train_dataloaders=data.train_dataloader())
         if stage == "stage1":
             vlm_state = module.vlm.state_dict()
-    metrics = evaluate(module.model, data.splits["val"], run_dir,
-                       provenance(model_config, Path(str(cfg.data.root)), Path(checkpoints.last_model_path or "")))  # fmt: skip
+    metrics = evaluate(
+        module.model,
+        data.splits["val"],
+        run_dir,
+        provenance(model_config, Path(str(cfg.data.root)), Path(checkpoints.last_model_path or "")),
+    )
     print(f"\n{cfg.experiment_name} / {cfg.ablation_name} (seed {cfg.seed}) — {run_dir}\n{table(metrics)}")
     return metrics
 

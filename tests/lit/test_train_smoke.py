@@ -32,8 +32,13 @@ def test_smoke_run(tmp_path) -> None:
     for subset in ("val", "val_occluded"):
         for key in (*TABLE_KEYS, "geo_acc@0.5", "geo_acc@1.0", "geo_acc@1.5", "euc_acc@1.0", "geo_acc_snap@1.5"):
             assert 0.0 <= metrics[subset][key] <= 100.0, key
-    assert set(metrics["provenance"]) == {"git_commit", "config_hash", "checkpoint_hash", "data_manifest_hash",
-                                          "protocol_version"}  # fmt: skip
+    assert set(metrics["provenance"]) == {
+        "git_commit",
+        "config_hash",
+        "checkpoint_hash",
+        "data_manifest_hash",
+        "protocol_version",
+    }
     predictions = [json.loads(line) for line in (run_dir / "eval" / "predictions.jsonl").read_text().splitlines()]
     assert len(predictions) == 12 and set(predictions[0]) == {"sample_id", "pred_xy", "target_xy", "occluded"}
     assert "geo_acc_mean" in (run_dir / "eval" / "table.md").read_text() and "geo_acc_mean" in out.stdout

@@ -31,8 +31,13 @@ def _nearest_traversable(traversable: np.ndarray, cell: np.ndarray) -> np.ndarra
     return free[int(np.argmin(((free - cell) ** 2).sum(axis=1)))]
 
 
-def per_sample(pred_xy: torch.Tensor, target_xy: torch.Tensor, traversable: torch.Tensor, grid: BEVGrid,
-               thresholds: Sequence[float] = THRESHOLDS) -> dict[str, np.ndarray]:  # fmt: skip
+def per_sample(
+    pred_xy: torch.Tensor,
+    target_xy: torch.Tensor,
+    traversable: torch.Tensor,
+    grid: BEVGrid,
+    thresholds: Sequence[float] = THRESHOLDS,
+) -> dict[str, np.ndarray]:
     """Per-sample hits (bool arrays, N each) for every metric key; see the module docstring."""
     pred = pred_xy.detach().double().cpu()
     target = target_xy.detach().double().cpu()
@@ -41,10 +46,16 @@ def per_sample(pred_xy: torch.Tensor, target_xy: torch.Tensor, traversable: torc
     pred_cell = grid.xy_to_cell(pred).numpy()
     inside = grid.cell_in_bounds(torch.from_numpy(pred_cell)).numpy()
     target_cell = np.clip(grid.xy_to_cell(target).numpy(), 0, grid.size - 1)
-    sources = np.stack([
-        target_cell[k] if maps[k][tuple(target_cell[k])] else _nearest_traversable(maps[k], target_cell[k])
-        for k in range(n)
-    ]) if n else np.zeros((0, 2), dtype=np.int64)  # fmt: skip
+    sources = (
+        np.stack(
+            [
+                target_cell[k] if maps[k][tuple(target_cell[k])] else _nearest_traversable(maps[k], target_cell[k])
+                for k in range(n)
+            ]
+        )
+        if n
+        else np.zeros((0, 2), dtype=np.int64)
+    )
     fields = geodesic_distance(maps, sources, grid.cell_m).numpy() if n else np.zeros((0, grid.size, grid.size))
     clipped = np.clip(pred_cell, 0, grid.size - 1)
     on_free = inside & maps[np.arange(n), clipped[:, 0], clipped[:, 1]]
@@ -69,8 +80,13 @@ def summarise(hits: dict[str, np.ndarray], thresholds: Sequence[float] = THRESHO
     return out
 
 
-def score_points(pred_xy: torch.Tensor, target_xy: torch.Tensor, traversable: torch.Tensor, grid: BEVGrid,
-                 thresholds: Sequence[float] = THRESHOLDS) -> dict[str, float]:  # fmt: skip
+def score_points(
+    pred_xy: torch.Tensor,
+    target_xy: torch.Tensor,
+    traversable: torch.Tensor,
+    grid: BEVGrid,
+    thresholds: Sequence[float] = THRESHOLDS,
+) -> dict[str, float]:
     """pred_xy (N, 2), target_xy (N, 2) agent-frame metres, traversable (N, G, G) bool -> metrics in percent."""
     return summarise(per_sample(pred_xy, target_xy, traversable, grid, thresholds), thresholds)
 

@@ -12,8 +12,9 @@ from beacon.geometry import BEVGrid
 HEATMAP_THRESHOLD = 0.40
 
 
-def render_prediction(sample: dict, pred_xy: np.ndarray, probability: np.ndarray | None, path: str | Path,
-                      title: str = "") -> Path:  # fmt: skip
+def render_prediction(
+    sample: dict, pred_xy: np.ndarray, probability: np.ndarray | None, path: str | Path, title: str = ""
+) -> Path:
     """sample from ``open_split``; pred_xy (2,) metres; probability (G, G) in [0, 1] or None (point heads)."""
     import matplotlib
 
