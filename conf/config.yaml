@@ -26,4 +26,7 @@ ablation_name: none
 seed: 0
 # Training stages in order (stage1: instruction tuning with the LM loss; stage2: affordance prediction).
 stages: [stage1, stage2]
+# `ckpt_path=last` resumes each stage from <run>/<stage>/checkpoints/last.ckpt when it exists (use it with the
+# run's folder: hydra.run.dir=...); a finished stage then ends at once.
+ckpt_path: null
 run_name: ${experiment_name}-${ablation_name}-s${seed}

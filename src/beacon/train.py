@@ -5,7 +5,8 @@ initialises the VLM (LoRA, projector, E3D, the new token embeddings — all of i
 model is evaluated on val (full set and occluded subset). The run folder (``runs/<date>/<time>-<run_name>``, or
 the sweep's job folder) receives ``config.yaml``, ``stage1/`` and ``stage2/`` (Lightning checkpoints under
 ``checkpoints/`` and CSV logs), ``metrics.json`` and ``eval/``. A job whose ``metrics.json`` exists is skipped,
-so a sweep can be resumed.
+so a sweep can be resumed; ``ckpt_path=last`` (with the run's ``hydra.run.dir``) resumes each stage from its
+``last.ckpt``.
 """
 
 from __future__ import annotations
@@ -65,7 +66,11 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
             limit_val_batches=0,
             num_sanity_val_steps=0,
         )
-        trainer.fit(module, train_dataloaders=data.train_dataloader())
+        last = run_dir / stage / "checkpoints" / "last.ckpt"
+        resume = str(last) if cfg.ckpt_path == "last" and last.is_file() else None
+        if resume is not None:
+            print(f"{stage}: resuming from {last}")
+        trainer.fit(module, train_dataloaders=data.train_dataloader(), ckpt_path=resume)
         if stage == "stage1":
             vlm_state = module.vlm.state_dict()
     metrics = evaluate(

@@ -54,3 +54,46 @@ def test_smoke_run(tmp_path) -> None:
     assert handed_over and all(torch.equal(module.model.vlm.state_dict()[k], v) for k, v in handed_over.items())
     again = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "skipping" in again.stdout
+
+
+def test_resume_and_eval_give_the_same_metrics(tmp_path) -> None:
+    run_dir = tmp_path / "run"
+    base = [
+        sys.executable,
+        "-m",
+        "beacon.train",
+        "experiment=smoke",
+        f"paths.data_dir={tmp_path / 'data'}",
+        f"hydra.run.dir={run_dir}",
+    ]
+    first = subprocess.run(base, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr[-3000:]
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    # Resume: both stages are finished, so each ends at once from its last.ckpt and the evaluation repeats exactly.
+    (run_dir / "metrics.json").unlink()
+    resumed = subprocess.run([*base, "ckpt_path=last"], capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "stage1: resuming" in resumed.stdout and "stage2: resuming" in resumed.stdout
+    again = json.loads((run_dir / "metrics.json").read_text())
+    assert again["val"] == metrics["val"] and again["val_occluded"] == metrics["val_occluded"]
+    # beacon.eval rebuilds the model from the checkpoint's own config; twice gives identical metrics.
+    checkpoint = run_dir / "stage2" / "checkpoints" / "last.ckpt"
+    outputs = []
+    for k in range(2):
+        out = tmp_path / f"eval{k}"
+        result = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "beacon.eval",
+                f"ckpt={checkpoint}",
+                f"out={out}",
+                f"data.root={tmp_path / 'data' / 'smoke'}",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert result.returncode == 0, result.stderr[-3000:]
+        outputs.append(json.loads((out / "metrics.json").read_text()))
+    assert outputs[0]["val"] == outputs[1]["val"] == metrics["val"]

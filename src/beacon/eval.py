@@ -1,0 +1,53 @@
+"""``python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]``: evaluate a Stage-2 checkpoint.
+
+The model is rebuilt from the config saved in the checkpoint (not from today's defaults) and the checkpoint is read
+with ``torch.load(weights_only=True)`` — nothing in it is unpickled as code. The dataset's grid must match the
+checkpoint's. Writes the same files as the end of training (``metrics.json``, ``eval/``) into ``out`` (default:
+``eval_<split>/`` beside the checkpoint's run folder); evaluating twice gives identical metrics.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import torch
+
+from beacon.data.store import open_split
+from beacon.evaluate import evaluate, provenance, table
+from beacon.lit.stages import Stage2Module
+
+
+def load_stage2(checkpoint: str | Path) -> Stage2Module:
+    """A Stage-2 module rebuilt from its checkpoint's saved config, with its weights."""
+    state = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    if "hyper_parameters" not in state or "model_config" not in state["hyper_parameters"]:
+        raise ValueError(f"{checkpoint} is not a beacon Stage-2 Lightning checkpoint (no saved model config)")
+    module = Stage2Module(**state["hyper_parameters"])
+    module.load_state_dict(state["state_dict"])
+    return module.eval()
+
+
+def main(argv: list[str] | None = None) -> None:
+    from beacon.cli import parse
+
+    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), {"ckpt": "", "split": "val", "out": ""})
+    if not options["ckpt"]:
+        raise SystemExit("usage: python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]")
+    checkpoint = Path(options["ckpt"])
+    module = load_stage2(checkpoint)
+    dataset = open_split(cfg.data.root, options["split"])
+    saved = (module.grid.extent_m, module.grid.cell_m)
+    if (float(dataset.grid["extent_m"]), float(dataset.grid["cell_m"])) != saved:
+        raise SystemExit(
+            f"the dataset at {cfg.data.root} uses grid {dataset.grid}, the checkpoint {saved}: "
+            "evaluate on data built with the checkpoint's grid"
+        )
+    out = Path(options["out"]) if options["out"] else checkpoint.resolve().parents[2] / f"eval_{options['split']}"
+    info = provenance(module.hparams["model_config"], Path(str(cfg.data.root)), checkpoint)
+    metrics = evaluate(module.model, dataset, out, info)
+    print(f"{checkpoint} on {options['split']} — {out}\n{table(metrics)}")
+
+
+if __name__ == "__main__":
+    main()
