@@ -1,0 +1,202 @@
+"""``python -m beacon.report dir=SWEEP_DIR [out=DIR]``: a sweep's jobs as the paper's Tables I–III.
+
+Every job folder under ``dir`` with a ``metrics.json`` and a ``config.yaml`` is one (row, seed); the row is the
+ablation name, or the experiment name for ``ablation_name: none``. Each metric is the mean over seeds with a 95%
+confidence interval from Student's t (none with a single seed), and the paper's number beside it where the paper
+reports one. Writes ``results.md``, ``results.csv``, ``results.tex`` and ``results.json`` (keyed by row name) into
+``out`` (default: ``dir``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from scipy import stats
+
+SUBSETS = ("val", "val_occluded")
+COLUMNS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
+LABELS = {"geo_acc_mean": "GeoAcc", "euc_acc_mean": "EucAcc", "sir": "SIR", "geo_acc_snap_mean": "GeoAcc_snap"}
+
+#: The paper's numbers (percent): row -> subset -> metric.
+PAPER: dict[str, dict[str, dict[str, float]]] = {
+    "full": {
+        "val": {"geo_acc_mean": 57.72, "euc_acc_mean": 60.17, "sir": 2.13, "geo_acc_snap_mean": 58.50},
+        "val_occluded": {"geo_acc_mean": 42.83, "euc_acc_mean": 45.36, "sir": 2.60, "geo_acc_snap_mean": 43.56},
+    },
+    "vlm_point_head": {
+        "val": {"geo_acc_mean": 41.25, "euc_acc_mean": 50.15, "sir": 19.81, "geo_acc_snap_mean": 47.50},
+        "val_occluded": {"geo_acc_mean": 32.15, "euc_acc_mean": 39.17, "sir": 20.00, "geo_acc_snap_mean": 36.99},
+    },
+    "no_stage1_no_3dpe": {
+        "val": {"geo_acc_mean": 54.76},
+        "val_occluded": {"geo_acc_mean": 40.06, "euc_acc_mean": 42.49, "sir": 2.37},
+    },
+    "no_3dpe": {
+        "val": {"geo_acc_mean": 54.36},
+        "val_occluded": {"geo_acc_mean": 40.22, "euc_acc_mean": 42.64, "sir": 2.62},
+    },
+    "no_stage1": {
+        "val": {"geo_acc_mean": 53.59},
+        "val_occluded": {"geo_acc_mean": 37.93, "euc_acc_mean": 40.31, "sir": 2.50},
+    },
+    "no_bev": {
+        "val": {"geo_acc_mean": 48.40},
+        "val_occluded": {"geo_acc_mean": 37.26, "euc_acc_mean": 43.82, "sir": 16.53},
+    },
+    "no_bev_output": {
+        "val": {"geo_acc_mean": 48.57},
+        "val_occluded": {"geo_acc_mean": 37.45, "euc_acc_mean": 43.84, "sir": 15.73},
+    },
+    "no_bev_encoder": {
+        "val": {"geo_acc_mean": 52.80},
+        "val_occluded": {"geo_acc_mean": 36.97, "euc_acc_mean": 42.01, "sir": 11.08},
+    },
+    "img_only": {"val": {"geo_acc_mean": 55.99, "sir": 3.22}, "val_occluded": {"geo_acc_mean": 41.52, "sir": 3.77}},
+    "geom_only": {"val": {"geo_acc_mean": 51.67, "sir": 9.54}, "val_occluded": {"geo_acc_mean": 36.93, "sir": 12.51}},
+    "no_gate": {"val": {"geo_acc_mean": 56.96, "sir": 2.12}, "val_occluded": {"geo_acc_mean": 42.34, "sir": 2.62}},
+}
+
+TABLES = {
+    "Table I — main comparison": ("vlm_point_head", "full", "full_xattn"),
+    "Table II — Ego-Aligned VLM and BEV-space ablations": (
+        "no_stage1_no_3dpe",
+        "no_3dpe",
+        "no_stage1",
+        "no_bev",
+        "no_bev_output",
+        "no_bev_encoder",
+        "full",
+    ),
+    "Table III — F_BEV components": ("img_only", "geom_only", "no_gate", "full"),
+}
+
+
+def collect(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
+    """row name -> the metrics.json contents of its seeds (with ``seed`` added)."""
+    rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for metrics_file in sorted(Path(sweep_dir).rglob("metrics.json")):
+        config_file = metrics_file.parent / "config.yaml"
+        if not config_file.is_file():
+            continue
+        config = yaml.safe_load(config_file.read_text())
+        ablation = config.get("ablation_name", "none")
+        row = config["experiment_name"] if ablation == "none" else ablation
+        rows[row].append({**json.loads(metrics_file.read_text()), "seed": config.get("seed")})
+    return dict(rows)
+
+
+def aggregate(jobs: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """subset -> metric -> {mean, ci95 (or None), seeds}."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for subset in SUBSETS:
+        out[subset] = {}
+        keys = [k for k in jobs[0][subset] if k != "count"]
+        for key in keys:
+            values = np.array([job[subset][key] for job in jobs], dtype=np.float64)
+            mean = float(values.mean())
+            ci = None
+            if len(values) > 1:
+                half = float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values)))
+                ci = [mean - half, mean + half]
+            out[subset][key] = {"mean": mean, "ci95": ci, "seeds": len(values)}
+        out[subset]["count"] = {
+            "mean": float(np.mean([job[subset]["count"] for job in jobs])),
+            "ci95": None,
+            "seeds": len(jobs),
+        }
+    return out
+
+
+def _cell(entry: dict[str, Any] | None, paper: float | None) -> str:
+    text = "—" if entry is None else f"{entry['mean']:.2f}"
+    if entry is None:
+        return text + (f" ({paper:.2f})" if paper is not None else "")
+    if entry["ci95"] is not None:
+        text += f" ± {(entry['ci95'][1] - entry['ci95'][0]) / 2:.2f}"
+    return text + (f" ({paper:.2f})" if paper is not None else "")
+
+
+def markdown(results: dict[str, Any]) -> str:
+    lines = ["# Results", "", "Mean ± 95% CI half-width over seeds; the paper's number in parentheses.", ""]
+    tabled = {row for rows in TABLES.values() for row in rows}
+    others = tuple(row for row in results if row not in tabled)
+    for title, rows in {**TABLES, **({"Other rows": others} if others else {})}.items():
+        present = [r for r in rows if r in results or r in PAPER]
+        lines += [
+            f"## {title}",
+            "",
+            "| row | seeds | " + " | ".join(f"{s} {LABELS[c]}" for s in SUBSETS for c in COLUMNS) + " |",
+        ]
+        lines.append("|---|---:|" + "---:|" * len(SUBSETS) * len(COLUMNS))
+        for row in present:
+            ours = results.get(row, {})
+            seeds = ours.get("val", {}).get("geo_acc_mean", {}).get("seeds", 0)
+            cells = [
+                _cell(ours.get(s, {}).get(c), PAPER.get(row, {}).get(s, {}).get(c)) for s in SUBSETS for c in COLUMNS
+            ]
+            lines.append(f"| {row} | {seeds} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def latex(results: dict[str, Any]) -> str:
+    lines = []
+    for title, rows in TABLES.items():
+        lines += [
+            f"% {title}",
+            "\\begin{tabular}{l" + "r" * len(SUBSETS) * len(COLUMNS) + "}",
+            "\\toprule",
+            "Row & " + " & ".join(f"{s.replace('_', ' ')} {LABELS[c]}" for s in SUBSETS for c in COLUMNS) + " \\\\",
+            "\\midrule",
+        ]
+        for row in rows:
+            if row not in results:
+                continue
+            cells = [_cell(results[row][s].get(c), None).replace("±", "$\\pm$") for s in SUBSETS for c in COLUMNS]
+            lines.append(row.replace("_", "\\_") + " & " + " & ".join(cells) + " \\\\")
+        lines += ["\\bottomrule", "\\end{tabular}", ""]
+    return "\n".join(lines)
+
+
+def report(sweep_dir: str | Path, out_dir: str | Path | None = None) -> dict[str, Any]:
+    """Aggregate a sweep and write results.{md,csv,tex,json}; returns the results keyed by row."""
+    jobs = collect(sweep_dir)
+    if not jobs:
+        raise SystemExit(f"no finished jobs (metrics.json + config.yaml) under {sweep_dir}")
+    results = {row: aggregate(seeds) for row, seeds in sorted(jobs.items())}
+    for row in results:
+        results[row]["paper"] = PAPER.get(row)
+    out = Path(out_dir or sweep_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    (out / "results.md").write_text(markdown(results))
+    (out / "results.tex").write_text(latex(results))
+    with open(out / "results.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["row", "subset", "metric", "mean", "ci95_low", "ci95_high", "seeds", "paper"])
+        for row, result in results.items():
+            for subset in SUBSETS:
+                for metric, entry in result[subset].items():
+                    low, high = entry["ci95"] if entry["ci95"] else ("", "")
+                    paper = (PAPER.get(row) or {}).get(subset, {}).get(metric, "")
+                    writer.writerow([row, subset, metric, entry["mean"], low, high, entry["seeds"], paper])
+    return results
+
+
+def main(argv: list[str] | None = None) -> None:
+    options = dict(a.partition("=")[::2] for a in (sys.argv[1:] if argv is None else argv))
+    if "dir" not in options:
+        raise SystemExit("usage: python -m beacon.report dir=SWEEP_DIR [out=DIR]")
+    print(markdown(report(options["dir"], options.get("out"))))
+
+
+if __name__ == "__main__":
+    main()

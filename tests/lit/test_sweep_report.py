@@ -1,0 +1,52 @@
+"""A two-row sweep: job folders named from the choices, finished jobs skipped on re-run, and the report."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def test_sweep_resume_and_report(tmp_path) -> None:
+    sweep = tmp_path / "sweep"
+    command = [
+        sys.executable,
+        "-m",
+        "beacon.train",
+        "-m",
+        "experiment=smoke",
+        "+ablation=none,no_gate",
+        f"paths.data_dir={tmp_path / 'data'}",
+        f"hydra.sweep.dir={sweep}",
+    ]
+    out = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert {p.name for p in sweep.iterdir() if p.is_dir()} == {"smoke-none-s0", "smoke-no_gate-s0"}
+    again = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0 and again.stdout.count("skipping") == 2
+    report = subprocess.run(
+        [sys.executable, "-m", "beacon.report", f"dir={sweep}"], capture_output=True, text=True, timeout=300
+    )
+    assert report.returncode == 0, report.stderr[-3000:]
+    results = json.loads((sweep / "results.json").read_text())
+    assert set(results) == {"smoke", "no_gate"}
+    mine = json.loads((sweep / "smoke-no_gate-s0" / "metrics.json").read_text())
+    entry = results["no_gate"]["val"]["geo_acc_mean"]
+    assert entry["mean"] == pytest.approx(mine["val"]["geo_acc_mean"]) and entry["seeds"] == 1 and entry["ci95"] is None
+    assert results["no_gate"]["paper"]["val"]["geo_acc_mean"] == 56.96
+    markdown = (sweep / "results.md").read_text()
+    assert "Table III" in markdown and "(56.96)" in markdown and "Other rows" in markdown
+    rows = list(csv.DictReader((sweep / "results.csv").read_text().splitlines()))
+    assert {r["row"] for r in rows} == {"smoke", "no_gate"} and (sweep / "results.tex").is_file()
+
+
+def test_confidence_interval_over_seeds() -> None:
+    from beacon.report import aggregate
+
+    jobs = [{s: {"geo_acc_mean": v, "count": 10} for s in ("val", "val_occluded")} for v in (40.0, 44.0, 48.0)]
+    entry = aggregate(jobs)["val"]["geo_acc_mean"]
+    # mean 44, sample sd 4, t(0.975, 2) = 4.3027: half-width 4.3027 · 4 / √3 = 9.937
+    assert entry["mean"] == pytest.approx(44.0) and entry["ci95"] == pytest.approx([44 - 9.937, 44 + 9.937], abs=1e-3)
