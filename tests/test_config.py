@@ -48,3 +48,15 @@ def test_trainer_and_logger_configs_instantiate(tmp_path) -> None:
     logger_cfg["save_dir"] = str(tmp_path)
     logger = instantiate(logger_cfg)
     assert type(logger).__name__ == "CSVLogger"
+
+
+def test_tensorboard_and_wandb_loggers_instantiate_offline(tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    for name in ("tensorboard", "wandb"):
+        logger_cfg = OmegaConf.to_container(compose([f"logger={name}"]).logger, resolve=True)
+        logger_cfg["save_dir"] = str(tmp_path / name)
+        logger = instantiate(logger_cfg)
+        logger.log_metrics({"stage2/loss": 0.5}, step=1)
+        logger.finalize("success")
+    assert any((tmp_path / "tensorboard").rglob("events.out.tfevents.*"))
+    assert any((tmp_path / "wandb").rglob("*.wandb"))

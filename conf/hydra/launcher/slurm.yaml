@@ -1,4 +1,4 @@
-# Cluster sweeps on SLURM: `python -m beacon.train -m hydra/launcher=submitit_slurm ...`.
+# Cluster sweeps on SLURM: `python -m beacon.train -m hydra/launcher=slurm ...` (extends the plugin's submitit_slurm).
 # Needs the plugin: pip install hydra-submitit-launcher. Adjust partition, time and resources to your cluster.
 defaults:
   - submitit_slurm
