@@ -97,3 +97,49 @@ def test_resume_and_eval_give_the_same_metrics(tmp_path) -> None:
         assert result.returncode == 0, result.stderr[-3000:]
         outputs.append(json.loads((out / "metrics.json").read_text()))
     assert outputs[0]["val"] == outputs[1]["val"] == metrics["val"]
+
+
+def test_export_reload_and_merge(tmp_path) -> None:
+    from beacon.data.datamodule import collate
+    from beacon.data.store import open_split
+    from beacon.export import export, export_merged, load_export
+
+    run_dir = tmp_path / "run"
+    command = [
+        sys.executable,
+        "-m",
+        "beacon.train",
+        "experiment=smoke",
+        f"paths.data_dir={tmp_path / 'data'}",
+        f"hydra.run.dir={run_dir}",
+        "optim.stage1.max_steps=3",
+        "optim.stage1.lr=0.01",
+    ]
+    assert subprocess.run(command, capture_output=True, text=True, timeout=600).returncode == 0
+    out = subprocess.run(
+        [sys.executable, "-m", "beacon.export", f"ckpt={run_dir / 'stage1/checkpoints/last.ckpt'}"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    from safetensors.torch import load_file
+
+    adapter = load_file(run_dir / "stage1" / "export" / "adapter" / "adapter_model.safetensors")
+    lora_b = [v for k, v in adapter.items() if "lora_B" in k]
+    assert lora_b and all(v.abs().sum() > 0 for v in lora_b), "LoRA B starts at zero: training must have moved it"
+
+    checkpoint = torch.load(run_dir / "stage2" / "checkpoints" / "last.ckpt", weights_only=True, map_location="cpu")
+    module = Stage2Module(**checkpoint["hyper_parameters"])
+    module.load_state_dict(checkpoint["state_dict"])
+    module.eval()
+    batch = collate([open_split(tmp_path / "data" / "smoke", "val")[i] for i in range(3)])
+    with torch.no_grad():
+        expected = module.model(batch).head.logits
+        reloaded = load_export(export(module, tmp_path / "small"))
+        assert torch.allclose(reloaded.model(batch).head.logits, expected, atol=1e-5)
+        small = sum(f.stat().st_size for f in (tmp_path / "small").rglob("*") if f.is_file())
+        merged = load_export(export_merged(module, tmp_path / "merged"))
+        assert torch.allclose(merged.model(batch).head.logits, expected, atol=1e-4)
+    assert not any("lora_" in name for name, _ in merged.named_parameters())
+    assert small > 0

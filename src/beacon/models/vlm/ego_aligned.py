@@ -93,8 +93,10 @@ class EgoAlignedVLM(nn.Module):
         if language:
             self.model.lm_head.weight.requires_grad = True
         embeddings = self.model.get_input_embeddings().weight
+        self.trained_rows = None  # token ids whose embedding rows alone train, when the embedding is otherwise frozen
         if not embeddings.requires_grad:  # train only the rows of the new tokens
             rows = torch.tensor(self.tokenizer.convert_tokens_to_ids(list(new_tokens)))
+            self.trained_rows = rows
             keep = torch.zeros(embeddings.shape[0], 1, dtype=embeddings.dtype)
             keep[rows] = 1.0
             embeddings.requires_grad = True
