@@ -57,8 +57,10 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
     """Run the model over a split in order: predicted and target points, maps, occlusion flags, ids."""
     model.eval()
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=False, collate_fn=collate)
+    from rich.progress import track
+
     pred, target, traversable, occluded, ids = [], [], [], [], []
-    for batch in loader:
+    for batch in track(loader, description=f"evaluating {len(dataset)} samples", transient=True):
         pred.append(model.predict_xy(model(batch)).float())
         target.append(batch["target_xy"])
         traversable.append(batch["traversable"])
