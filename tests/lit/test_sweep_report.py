@@ -4,33 +4,25 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
+
+from tests.lit.conftest import beacon
 
 
 def test_sweep_resume_and_report(tmp_path) -> None:
     sweep = tmp_path / "sweep"
     command = [
-        sys.executable,
-        "-m",
-        "beacon.train",
         "-m",
         "experiment=smoke",
         "+ablation=none,no_gate",
         f"paths.data_dir={tmp_path / 'data'}",
         f"hydra.sweep.dir={sweep}",
     ]
-    out = subprocess.run(command, capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-3000:]
+    beacon("train", *command, timeout=900)
     assert {p.name for p in sweep.iterdir() if p.is_dir()} == {"smoke-none-s0", "smoke-no_gate-s0"}
-    again = subprocess.run(command, capture_output=True, text=True, timeout=900)
-    assert again.returncode == 0 and again.stdout.count("skipping") == 2
-    report = subprocess.run(
-        [sys.executable, "-m", "beacon.report", f"dir={sweep}"], capture_output=True, text=True, timeout=300
-    )
-    assert report.returncode == 0, report.stderr[-3000:]
+    assert beacon("train", *command, timeout=900).stdout.count("skipping") == 2
+    beacon("report", f"dir={sweep}")
     results = json.loads((sweep / "results.json").read_text())
     assert set(results) == {"smoke", "no_gate"}
     mine = json.loads((sweep / "smoke-no_gate-s0" / "metrics.json").read_text())

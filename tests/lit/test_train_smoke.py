@@ -4,29 +4,18 @@ a re-run of the finished job is skipped."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import torch
 
 from beacon.evaluate import TABLE_KEYS
 from beacon.lit.stages import Stage2Module
+from tests.lit.conftest import beacon, smoke
 
 
 def test_smoke_run(tmp_path) -> None:
     run_dir = tmp_path / "run"
     # Stage 2 at learning rate 0 leaves the VLM as Stage 1 handed it over, so the hand-over can be checked exactly.
-    command = [
-        sys.executable,
-        "-m",
-        "beacon.train",
-        "experiment=smoke",
-        f"paths.data_dir={tmp_path / 'data'}",
-        f"hydra.run.dir={run_dir}",
-        "optim.stage2.lr=0.0",
-    ]
-    out = subprocess.run(command, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-3000:]
+    out = smoke(tmp_path, "optim.stage2.lr=0.0")
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert metrics["val"]["count"] == 12 and 0 < metrics["val_occluded"]["count"] <= 12
     for subset in ("val", "val_occluded"):
@@ -52,27 +41,16 @@ def test_smoke_run(tmp_path) -> None:
     stage1 = torch.load(run_dir / "stage1" / "checkpoints" / "last.ckpt", weights_only=True, map_location="cpu")
     handed_over = {k.removeprefix("vlm."): v for k, v in stage1["state_dict"].items() if k.startswith("vlm.")}
     assert handed_over and all(torch.equal(module.model.vlm.state_dict()[k], v) for k, v in handed_over.items())
-    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
-    assert again.returncode == 0 and "skipping" in again.stdout
+    assert "skipping" in smoke(tmp_path, "optim.stage2.lr=0.0").stdout
 
 
 def test_resume_and_eval_give_the_same_metrics(tmp_path) -> None:
     run_dir = tmp_path / "run"
-    base = [
-        sys.executable,
-        "-m",
-        "beacon.train",
-        "experiment=smoke",
-        f"paths.data_dir={tmp_path / 'data'}",
-        f"hydra.run.dir={run_dir}",
-    ]
-    first = subprocess.run(base, capture_output=True, text=True, timeout=600)
-    assert first.returncode == 0, first.stderr[-3000:]
+    smoke(tmp_path)
     metrics = json.loads((run_dir / "metrics.json").read_text())
     # Resume: both stages are finished, so each ends at once from its last.ckpt and the evaluation repeats exactly.
     (run_dir / "metrics.json").unlink()
-    resumed = subprocess.run([*base, "ckpt_path=last"], capture_output=True, text=True, timeout=600)
-    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    resumed = smoke(tmp_path, "ckpt_path=last")
     assert "stage1: resuming" in resumed.stdout and "stage2: resuming" in resumed.stdout
     again = json.loads((run_dir / "metrics.json").read_text())
     assert again["val"] == metrics["val"] and again["val_occluded"] == metrics["val_occluded"]
@@ -81,20 +59,7 @@ def test_resume_and_eval_give_the_same_metrics(tmp_path) -> None:
     outputs = []
     for k in range(2):
         out = tmp_path / f"eval{k}"
-        result = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "beacon.eval",
-                f"ckpt={checkpoint}",
-                f"out={out}",
-                f"data.root={tmp_path / 'data' / 'smoke'}",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        assert result.returncode == 0, result.stderr[-3000:]
+        beacon("eval", f"ckpt={checkpoint}", f"out={out}", f"data.root={tmp_path / 'data' / 'smoke'}")
         outputs.append(json.loads((out / "metrics.json").read_text()))
     assert outputs[0]["val"] == outputs[1]["val"] == metrics["val"]
 
@@ -105,24 +70,8 @@ def test_export_reload_and_merge(tmp_path) -> None:
     from beacon.export import export, export_merged, load_export
 
     run_dir = tmp_path / "run"
-    command = [
-        sys.executable,
-        "-m",
-        "beacon.train",
-        "experiment=smoke",
-        f"paths.data_dir={tmp_path / 'data'}",
-        f"hydra.run.dir={run_dir}",
-        "optim.stage1.max_steps=3",
-        "optim.stage1.lr=0.01",
-    ]
-    assert subprocess.run(command, capture_output=True, text=True, timeout=600).returncode == 0
-    out = subprocess.run(
-        [sys.executable, "-m", "beacon.export", f"ckpt={run_dir / 'stage1/checkpoints/last.ckpt'}"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert out.returncode == 0, out.stderr[-2000:]
+    smoke(tmp_path, "optim.stage1.max_steps=3", "optim.stage1.lr=0.01")
+    beacon("export", f"ckpt={run_dir / 'stage1/checkpoints/last.ckpt'}")
     from safetensors.torch import load_file
 
     adapter = load_file(run_dir / "stage1" / "export" / "adapter" / "adapter_model.safetensors")
