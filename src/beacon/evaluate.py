@@ -1,9 +1,10 @@
 """Evaluating a model on a split: predictions, the navigation metrics (full set and occluded subset), a table and
 pictures, written into a run folder. Used at the end of ``beacon.train`` and by ``beacon.eval``.
 
-Writes ``metrics.json`` (``{"val": {...}, "val_occluded": {...}, "provenance": {...}}``, metrics in percent plus
-the sample count), ``eval/predictions.jsonl`` (``sample_id``, ``pred_xy``, ``target_xy``, ``occluded``),
-``eval/table.md`` and ``eval/viz/{best,median,worst}.png``.
+Writes ``metrics.json`` (``{"val": {...}, "val_occluded": {...}, "by_family": {...}, "by_relation": {...},
+"provenance": {...}}``: metrics in percent plus the sample count, broken down per instruction family and relation),
+``eval/predictions.jsonl`` (``sample_id``, ``pred_xy``, ``target_xy``, ``occluded``), ``eval/table.md`` and
+``eval/viz/{best,median,worst}.png``.
 """
 
 from __future__ import annotations
@@ -59,20 +60,30 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=False, collate_fn=collate)
     from rich.progress import track
 
-    pred, target, traversable, occluded, ids = [], [], [], [], []
+    pred, target, traversable, occluded, ids, families, relations = [], [], [], [], [], [], []
     for batch in track(loader, description=f"evaluating {len(dataset)} samples", transient=True):
         pred.append(model.predict_xy(model(batch)).float())
         target.append(batch["target_xy"])
         traversable.append(batch["traversable"])
         occluded.append(batch["occluded"])
         ids += batch["sample_id"]
+        families += batch["family"]
+        relations += batch["relation"]
     return {
         "pred": torch.cat(pred),
         "target": torch.cat(target),
         "traversable": torch.cat(traversable),
         "occluded": torch.cat(occluded),
         "sample_id": ids,
+        "family": families,
+        "relation": relations,
     }
+
+
+def _breakdown(hits: dict[str, np.ndarray], labels: list[str]) -> dict[str, dict[str, float]]:
+    """The metrics of each group of samples sharing a label (instruction family or relation)."""
+    labels_array = np.array(labels)
+    return {label: summarise({k: v[labels_array == label] for k, v in hits.items()}) for label in sorted(set(labels))}
 
 
 def table(metrics: dict[str, dict]) -> str:
@@ -96,6 +107,8 @@ def evaluate(
     metrics = {
         "val": summarise(hits),
         "val_occluded": summarise({k: v[occluded] for k, v in hits.items()}),
+        "by_family": _breakdown(hits, result["family"]),
+        "by_relation": _breakdown(hits, result["relation"]),
         "provenance": provenance_info,
     }
     (out / "eval").mkdir(parents=True, exist_ok=True)

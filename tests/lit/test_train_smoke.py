@@ -28,6 +28,8 @@ def test_smoke_run(tmp_path) -> None:
         "data_manifest_hash",
         "protocol_version",
     }
+    assert sum(block["count"] for block in metrics["by_family"].values()) == 12
+    assert set(metrics["by_family"]) <= {"landmark", "ego", "layout"} and metrics["by_relation"]
     predictions = [json.loads(line) for line in (run_dir / "eval" / "predictions.jsonl").read_text().splitlines()]
     assert len(predictions) == 12 and set(predictions[0]) == {"sample_id", "pred_xy", "target_xy", "occluded"}
     assert "geo_acc_mean" in (run_dir / "eval" / "table.md").read_text() and "geo_acc_mean" in out.stdout
