@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch.utils.data import DataLoader
+from rich.progress import track
+from torch.utils.data import DataLoader, Subset
 
 from beacon.data.datamodule import collate
 from beacon.data.store import MANIFEST, SplitDataset
@@ -53,31 +54,50 @@ def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = No
     }
 
 
+def _world() -> tuple[int, int]:
+    """(rank, world size) of the torch.distributed group, (0, 1) without one."""
+    if torch.distributed.is_available() and torch.distributed.is_initialized():
+        return torch.distributed.get_rank(), torch.distributed.get_world_size()
+    return 0, 1
+
+
 @torch.no_grad()
 def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any]:
-    """Run the model over a split in order: predicted and target points, maps, occlusion flags, ids."""
-    model.eval()
-    loader = DataLoader(dataset, batch_size=batch_size, shuffle=False, collate_fn=collate)
-    from rich.progress import track
+    """Run the model over a split: predicted and target points (N, 2), maps (N, G, G), occlusion flags, ids.
 
-    pred, target, traversable, occluded, ids, families, relations = [], [], [], [], [], [], []
-    for batch in track(loader, description=f"evaluating {len(dataset)} samples", transient=True):
-        pred.append(model.predict_xy(model(batch)).float())
-        target.append(batch["target_xy"])
-        traversable.append(batch["traversable"])
-        occluded.append(batch["occluded"])
-        ids += batch["sample_id"]
-        families += batch["family"]
-        relations += batch["relation"]
-    return {
-        "pred": torch.cat(pred),
-        "target": torch.cat(target),
-        "traversable": torch.cat(traversable),
-        "occluded": torch.cat(occluded),
-        "sample_id": ids,
-        "family": families,
-        "relation": relations,
+    Under torch.distributed (DDP) each rank predicts every world-size-th sample and the parts are gathered onto
+    every rank, so all ranks return the whole split in its order — the same result as one process.
+    """
+    model.eval()
+    rank, world = _world()
+    shard = Subset(dataset, range(rank, len(dataset), world))
+    loader = DataLoader(shard, batch_size=batch_size, shuffle=False, collate_fn=collate)
+    columns: dict[str, list] = {key: [] for key in (*_TENSORS, *_LISTS)}
+    description = f"evaluating {len(shard)} samples" + (f" on each of {world} ranks" if world > 1 else "")
+    for batch in track(loader, description=description, transient=True, disable=rank != 0):
+        columns["pred"].append(model.predict_xy(model(batch)).float())
+        columns["target"].append(batch["target_xy"])
+        for key in ("traversable", "occluded", "index"):
+            columns[key].append(batch[key])
+        for key in _LISTS:
+            columns[key] += batch[key]
+    part = {key: torch.cat(columns[key]) if key in _TENSORS else columns[key] for key in columns}
+    if world == 1:
+        return part
+    parts: list[Any] = [None] * world
+    torch.distributed.all_gather_object(parts, part)
+    merged = {
+        key: torch.cat([p[key] for p in parts]) if key in _TENSORS else [x for p in parts for x in p[key]]
+        for key in part
     }
+    order = torch.argsort(merged["index"])
+    return {
+        key: value[order] if key in _TENSORS else [value[i] for i in order.tolist()] for key, value in merged.items()
+    }
+
+
+_TENSORS = ("pred", "target", "traversable", "occluded", "index")
+_LISTS = ("sample_id", "family", "relation")
 
 
 def _breakdown(hits: dict[str, np.ndarray], labels: list[str]) -> dict[str, dict[str, float]]:
@@ -98,7 +118,10 @@ def table(metrics: dict[str, dict]) -> str:
 def evaluate(
     model, dataset: SplitDataset, out_dir: str | Path, provenance_info: dict[str, Any], batch_size: int = 16
 ) -> dict[str, Any]:
-    """Evaluate and write the run's evaluation files; returns the metrics.json content."""
+    """Evaluate and write the run's evaluation files; returns the metrics.json content.
+
+    Under DDP every rank predicts its share and gets the metrics; global rank 0 alone writes the files.
+    """
     out = Path(out_dir)
     grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
     result = predict(model, dataset, batch_size)
@@ -111,6 +134,8 @@ def evaluate(
         "by_relation": _breakdown(hits, result["relation"]),
         "provenance": provenance_info,
     }
+    if _world()[0] != 0:
+        return metrics
     (out / "eval").mkdir(parents=True, exist_ok=True)
     with open(out / "eval" / "predictions.jsonl", "w") as handle:
         for k, sample_id in enumerate(result["sample_id"]):

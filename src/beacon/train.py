@@ -4,32 +4,74 @@ Stage 1 (instruction tuning) and Stage 2 (affordance prediction) run in the orde
 initialises the VLM (LoRA, projector, E3D, the new token embeddings — all of its state) from Stage 1. The final
 model is evaluated on val (full set and occluded subset). The run folder (``runs/<date>/<time>-<run_name>``, or
 the sweep's job folder) receives ``config.yaml``, ``stage1/`` and ``stage2/`` (Lightning checkpoints under
-``checkpoints/`` and CSV logs), ``metrics.json`` and ``eval/``. A job whose ``metrics.json`` exists is skipped,
+``checkpoints/``, the small export under ``export/``, the logger's files; Stage 2 also heatmap pictures under
+``images/``), ``metrics.json`` and ``eval/``, and a one-screen summary is printed. Under ``trainer=ddp`` every
+rank trains and evaluates its share; rank 0 writes. A job whose ``metrics.json`` exists is skipped,
 so a sweep can be resumed; ``ckpt_path=last`` (with the run's ``hydra.run.dir``) resumes each stage from its
 ``last.ckpt``.
 """
 
 from __future__ import annotations
 
+import os
+import sys
+import time
 from pathlib import Path
+from typing import Any
 
 import hydra
 import lightning as L
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from hydra.utils import instantiate
+from lightning.fabric.plugins.environments import SLURMEnvironment
 from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
+from rich.console import Console
 
 from beacon.config import CONFIG_DIR
 from beacon.data.datamodule import BeaconDataModule
 from beacon.evaluate import evaluate, provenance, table
+from beacon.export import export
+from beacon.lit.heatmap_images import HeatmapImages
 from beacon.lit.stages import Stage1Module, Stage2Module
 
 STAGES = {"stage1": Stage1Module, "stage2": Stage2Module}
 
 
+def image_samples(dataset, count: int) -> list[dict]:
+    """``count`` val samples from different observations where possible, half of them occluded where the split has
+    them, the same every run (for HeatmapImages)."""
+    records = dataset.records()
+    first_of_observation: dict[tuple[str, bool], int] = {}
+    for i, r in enumerate(records):
+        first_of_observation.setdefault((r["observation_id"], bool(r["occluded"])), i)
+    spread = sorted(first_of_observation.values())
+    occluded = [i for i in spread if records[i]["occluded"]][: count // 2]
+    visible = [i for i in spread if not records[i]["occluded"]][: count - len(occluded)]
+    return [dataset[i] for i in sorted(occluded + visible)]
+
+
+def _refuse_ddp_in_local_sweep(cfg: DictConfig) -> None:
+    """Lightning's DDP launcher re-runs the command line once per extra device: in a local Hydra multirun that
+    would start the whole sweep again in every child. Cluster launchers create the processes themselves."""
+    devices = cfg.trainer.get("devices", 1)
+    several = devices == -1 or devices == "auto" or (isinstance(devices, int) and devices > 1)
+    strategy = str(cfg.trainer.get("strategy", ""))
+    external = "LOCAL_RANK" in os.environ or SLURMEnvironment.detect()  # torchrun / SLURM started the processes
+    if several and "ddp" in strategy and HydraConfig.get().mode == RunMode.MULTIRUN and not external:
+        raise ValueError(
+            "trainer=ddp inside a local multirun (-m) is not supported: Lightning would re-launch the whole sweep in "
+            "every DDP child. Sweep with a cluster launcher (hydra/launcher=slurm), or run the rows one by one."
+        )
+
+
 def run(cfg: DictConfig, run_dir: Path) -> dict | None:
-    """Train the configured stages into ``run_dir`` and evaluate; None when the job was already finished."""
+    """Train the configured stages into ``run_dir`` and evaluate; None when the job was already finished.
+
+    Under DDP every rank runs this function; global rank 0 alone writes files and prints.
+    """
     if (run_dir / "metrics.json").is_file():
         print(f"{run_dir}: metrics.json exists, skipping (delete it to re-run)")
         return None
@@ -37,8 +79,9 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     if not stages or stages[-1] != "stage2" or any(s not in STAGES for s in stages):
         raise ValueError(f"stages must be [stage1, stage2] or [stage2], got {stages}")
     L.seed_everything(int(cfg.seed), workers=True)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    if rank_zero_only.rank == 0:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     data = BeaconDataModule(
         str(cfg.data.root),
         num_workers=int(cfg.data.loader.num_workers),
@@ -50,6 +93,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     model_config = OmegaConf.to_container(cfg.model, resolve=True)
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     vlm_state = None
+    trained: list[dict[str, Any]] = []
     for stage in stages:
         optim = OmegaConf.to_container(cfg.optim[stage], resolve=True)
         data.batch_size = int(optim["batch_size"])
@@ -57,20 +101,38 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         if stage == "stage2" and vlm_state is not None:
             module.model.vlm.load_state_dict(vlm_state)
         checkpoints = ModelCheckpoint(dirpath=run_dir / stage / "checkpoints", save_last=True)
+        callbacks: list[L.Callback] = [checkpoints]
+        if stage == "stage2" and cfg.train_images.every_n_steps:
+            samples = image_samples(data.splits["val"], int(cfg.train_images.samples))
+            callbacks.append(HeatmapImages(samples, run_dir / stage / "images", int(cfg.train_images.every_n_steps)))
         trainer = instantiate(
             cfg.trainer,
             max_steps=int(optim["max_steps"]),
             default_root_dir=str(run_dir / stage),
             logger=instantiate(cfg.logger, save_dir=str(run_dir / stage)),
-            callbacks=[checkpoints],
+            callbacks=callbacks,
             limit_val_batches=0,
             num_sanity_val_steps=0,
         )
         last = run_dir / stage / "checkpoints" / "last.ckpt"
         resume = str(last) if cfg.ckpt_path == "last" and last.is_file() else None
-        if resume is not None:
+        if resume is not None and trainer.is_global_zero:
             print(f"{stage}: resuming from {last}")
+        started = time.perf_counter()
         trainer.fit(module, train_dataloaders=data.train_dataloader(), ckpt_path=resume)
+        loss = trainer.callback_metrics.get(f"{stage}/loss")
+        trained.append(
+            {
+                "stage": stage,
+                "steps": trainer.global_step,
+                "seconds": time.perf_counter() - started,
+                "loss": float(loss) if loss is not None else float("nan"),
+                "checkpoint": checkpoints.last_model_path,
+                "devices": trainer.world_size,
+            }
+        )
+        if trainer.is_global_zero:
+            export(module, run_dir / stage / "export")
         if stage == "stage1":
             vlm_state = module.vlm.state_dict()
     metrics = evaluate(
@@ -79,12 +141,37 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         run_dir,
         provenance(model_config, Path(str(cfg.data.root)), Path(checkpoints.last_model_path or "")),
     )
-    print(f"\n{cfg.experiment_name} / {cfg.ablation_name} (seed {cfg.seed}) — {run_dir}\n{table(metrics)}")
+    if rank_zero_only.rank == 0:
+        print_summary(cfg, run_dir, trained, metrics)
     return metrics
+
+
+def print_summary(cfg: DictConfig, run_dir: Path, trained: list[dict[str, Any]], metrics: dict[str, Any]) -> None:
+    """The one-screen end of a run: what trained how long, the metrics, per family, and where the files are."""
+    console = Console(width=None if sys.stdout.isatty() else 120)
+    console.rule(f"beacon · {cfg.experiment_name} / {cfg.ablation_name} · seed {cfg.seed}")
+    console.print(f"run folder  {run_dir}")
+    for t in trained:
+        where = Path(t["checkpoint"]).relative_to(run_dir) if t["checkpoint"] else "-"
+        console.print(
+            f"{t['stage']:<7} {t['steps']:>5} steps on {t['devices']} device(s) in {t['seconds']:6.1f} s, "
+            f"last loss {t['loss']:.4f}   {where}"
+        )
+    console.print()
+    console.print(table(metrics), markup=False)
+    families = "   ".join(
+        f"{name} {block['geo_acc_mean']:.1f} (n={block['count']})" for name, block in metrics["by_family"].items()
+    )
+    console.print(f"\ngeo_acc_mean by instruction family: {families}")
+    pictures = " · stage2/images/" if (run_dir / "stage2" / "images").is_dir() else ""
+    console.print(f"files       metrics.json · eval/{{predictions.jsonl,table.md,viz/}}{pictures} · <stage>/export/")
+    console.print(f"evaluate    python -m beacon.eval ckpt={run_dir / 'stage2' / 'checkpoints' / 'last.ckpt'}")
+    console.rule()
 
 
 @hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    _refuse_ddp_in_local_sweep(cfg)
     run(cfg, Path(HydraConfig.get().runtime.output_dir))
 
 

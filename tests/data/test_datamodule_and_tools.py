@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
 import torch
 
 from beacon.config import compose
@@ -79,3 +80,16 @@ def test_stats_and_viz_cli(tiny_dataset, tmp_path) -> None:
     )
     assert out.returncode == 0, out.stderr
     assert picture.stat().st_size > 20_000
+
+
+def test_other_ranks_wait_for_rank_zeros_build(tmp_path) -> None:
+    import threading
+
+    from beacon.data.datamodule import _wait_for
+
+    manifest = tmp_path / "manifest.json"
+    with pytest.raises(TimeoutError, match="did not appear"):
+        _wait_for(manifest, timeout_s=0.2, poll_s=0.05)
+    threading.Timer(0.2, manifest.write_text, args=("{}",)).start()
+    _wait_for(manifest, timeout_s=10.0, poll_s=0.05)
+    assert manifest.is_file()

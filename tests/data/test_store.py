@@ -27,6 +27,15 @@ def test_exact_sizes_and_disjoint_scenes(tiny_dataset) -> None:
     assert train and val and not train & val
 
 
+def test_every_rank_of_a_distributed_job_sees_the_whole_split(tiny_dataset, monkeypatch) -> None:
+    alone = open_split(tiny_dataset, "train")
+    monkeypatch.setenv("WORLD_SIZE", "2")  # what a DDP child process has (litdata would shard by it)
+    monkeypatch.setenv("GLOBAL_RANK", "1")
+    shared = open_split(tiny_dataset, "train")
+    assert len(shared) == len(alone) == 72
+    assert [shared[i]["sample_id"] for i in (0, 40, 71)] == [alone[i]["sample_id"] for i in (0, 40, 71)]
+
+
 def test_sample_schema(tiny_dataset) -> None:
     dataset = open_split(tiny_dataset, "val")
     sample = dataset[len(dataset) - 1]

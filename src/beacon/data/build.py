@@ -161,7 +161,7 @@ def _describe(split_dir: Path) -> dict[str, Any]:
     ]
     observations, rejected, pedestrians = [], Counter(), 0
     dataset = StreamingDataset(str(split_dir))
-    for i in range(len(dataset)):
+    for i in range(sum(c["items"] for c in chunks)):  # not len(dataset): under DDP that is one rank's share
         item = dataset[i]
         meta = json.loads(item["meta"])
         rejected.update(meta["rejected"])

@@ -2,12 +2,15 @@
 
 Batch (dict): ``rgb`` uint8 (B, V, 3, H, W); ``depth`` float32 (B, V, H, W) (0 = invalid); ``intrinsics``
 (B, V, 3, 3); ``cam_to_agent`` (B, V, 4, 4); ``target_xy`` (B, 2); ``region_mask`` and ``traversable`` bool
-(B, G, G); ``occluded`` bool (B,); ``input_ids`` / ``attention_mask`` from the tokeniser when one is given;
-lists of str ``instruction``, ``stage1_answer``, ``sample_id``, ``scene_id``, ``family``, ``relation``.
+(B, G, G); ``occluded`` bool (B,); ``index`` int64 (B,), the sample's position in its split (results gathered
+from several processes are put back in order by it, and padding duplicates dropped); ``input_ids`` /
+``attention_mask`` from the tokeniser when one is given; lists of str ``instruction``, ``stage1_answer``,
+``sample_id``, ``scene_id``, ``family``, ``relation``.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -16,6 +19,7 @@ from typing import Any
 import lightning as L
 import numpy as np
 import torch
+from lightning.pytorch.utilities import rank_zero_only
 from torch.utils.data import DataLoader
 
 from beacon.data.store import MANIFEST, open_split
@@ -30,6 +34,7 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
     batch: dict[str, Any] = {
         "rgb": torch.from_numpy(np.stack([s["rgb"] for s in samples])).permute(0, 1, 4, 2, 3).contiguous(),
         "occluded": torch.tensor([s["occluded"] for s in samples], dtype=torch.bool),
+        "index": torch.tensor([s["index"] for s in samples], dtype=torch.int64),
     }
     for key in TENSOR_KEYS:
         batch[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
@@ -38,6 +43,16 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
     if tokenize is not None:
         batch.update(tokenize(batch["instruction"]))
     return batch
+
+
+def _wait_for(manifest: Path, timeout_s: float = 3600.0, poll_s: float = 5.0) -> None:
+    """Block until rank 0 has written ``manifest`` (the build's last, atomic step), or fail after ``timeout_s``."""
+    print(f"beacon: rank {rank_zero_only.rank} waiting for rank 0 to build {manifest.parent}")
+    deadline = time.monotonic() + timeout_s
+    while not manifest.is_file():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{manifest} did not appear within {timeout_s:.0f} s; build the dataset first")
+        time.sleep(poll_s)
 
 
 class BeaconDataModule(L.LightningDataModule):
@@ -66,7 +81,11 @@ class BeaconDataModule(L.LightningDataModule):
         self.splits: dict[str, Any] = {}
 
     def prepare_data(self) -> None:
+        """Build the dataset when it is missing — on global rank 0 only; other ranks wait for its manifest."""
         if (self.root / MANIFEST).is_file():
+            return
+        if rank_zero_only.rank != 0:
+            _wait_for(self.root / MANIFEST)
             return
         if not self.build_if_missing or self.build_config is None:
             raise FileNotFoundError(f"no dataset at {self.root}; build it with `python -m beacon.data.build`")

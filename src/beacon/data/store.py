@@ -67,14 +67,17 @@ def encode_item(observation_id: str, scene_id: str, constructed, rejected: dict[
     }
 
 
-def _check_formats(split_dir: Path) -> None:
+def _read_index(split_dir: Path) -> int:
+    """Check litdata's index of a split (safe formats only) and return its total item count."""
     index = split_dir / "index.json"
     if not index.is_file():
         raise DatasetError(f"{index} is missing: the split was not built completely")
-    formats = json.loads(index.read_text())["config"]["data_format"]
+    content = json.loads(index.read_text())
+    formats = content["config"]["data_format"]
     unsafe = [f for f in formats if f.split(":")[0] not in SAFE_FORMATS]
     if unsafe:
         raise DatasetError(f"{index} declares data formats {unsafe}; beacon reads only {SAFE_FORMATS} (no pickle)")
+    return sum(int(chunk["chunk_size"]) for chunk in content["chunks"])
 
 
 class SplitDataset(Sequence):
@@ -91,13 +94,13 @@ class SplitDataset(Sequence):
         self.info = manifest["splits"][split]
         self.grid = manifest["config"]["grid"]
         split_dir = self.root / split
-        _check_formats(split_dir)
+        items = _read_index(split_dir)
+        # Random access by global item index. len() of a StreamingDataset is only this rank's share under DDP, so
+        # the count comes from the index: sharding is the sampler's job, and every rank sees the whole split.
         self._items = StreamingDataset(str(split_dir))
         counts = [o["records"] for o in self.info["observations"]]
-        if len(counts) != len(self._items):
-            raise DatasetError(
-                f"{split_dir}: the manifest lists {len(counts)} observations, the index {len(self._items)}"
-            )
+        if len(counts) != items:
+            raise DatasetError(f"{split_dir}: the manifest lists {len(counts)} observations, the index {items}")
         self._starts = np.concatenate([[0], np.cumsum(counts)]).tolist()
         chunk_sizes = [c["items"] for c in self.info["chunks"]]
         self._chunk_starts = np.concatenate([[0], np.cumsum(chunk_sizes)]).tolist()
@@ -143,6 +146,7 @@ class SplitDataset(Sequence):
         item = self.observation(observation)
         record = item["meta"]["records"][k]
         return {
+            "index": int(index),
             "rgb": item["rgb"],
             "depth": item["depth_mm"].astype(np.float32) / 1000.0,
             "intrinsics": item["intrinsics"],

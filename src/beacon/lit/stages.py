@@ -78,7 +78,7 @@ class Stage2Module(_Stage):
 
     def validation_step(self, batch: dict, batch_index: int) -> None:
         xy = self.model.predict_xy(self.model(batch))
-        self.val_metric.update(xy, batch["target_xy"], batch["traversable"])
+        self.val_metric.update(xy, batch["target_xy"], batch["traversable"], batch["index"])
 
     def on_validation_epoch_end(self) -> None:
         scores = self.val_metric.compute()

@@ -103,8 +103,13 @@ def bootstrap_ci(hits: np.ndarray, resamples: int = 1000, seed: int = 0, level: 
 
 
 class NavigationMetric(Metric):
-    """Accumulates predictions over batches (and DDP ranks, by torchmetrics' ``cat`` reduction) and computes
-    :func:`score_points` on all of them."""
+    """Accumulates predictions over batches and DDP ranks (torchmetrics' ``cat`` reduction) and computes
+    :func:`score_points` on all of them.
+
+    Pass each sample's ``index`` in its split (the batch's ``index``): under DDP the distributed sampler pads the
+    last shard with repeated samples, and ``compute`` then counts every index once. Without ``index`` every
+    update is counted as given.
+    """
 
     full_state_update = False
 
@@ -112,17 +117,34 @@ class NavigationMetric(Metric):
         super().__init__()
         self.grid = BEVGrid(grid_extent_m, grid_cell_m)
         self.thresholds = tuple(thresholds)
-        self.add_state("pred", default=[], dist_reduce_fx="cat")
-        self.add_state("target", default=[], dist_reduce_fx="cat")
-        self.add_state("traversable", default=[], dist_reduce_fx="cat")
+        for name in ("pred", "target", "traversable", "index"):
+            self.add_state(name, default=[], dist_reduce_fx="cat")
 
-    def update(self, pred_xy: torch.Tensor, target_xy: torch.Tensor, traversable: torch.Tensor) -> None:
+    def update(
+        self,
+        pred_xy: torch.Tensor,
+        target_xy: torch.Tensor,
+        traversable: torch.Tensor,
+        index: torch.Tensor | None = None,
+    ) -> None:
+        """pred_xy, target_xy (B, 2); traversable (B, G, G); index (B,) int64 or None."""
+        if index is None:
+            index = torch.full((len(pred_xy),), -1, dtype=torch.int64, device=pred_xy.device)
         self.pred.append(pred_xy.detach().float())
         self.target.append(target_xy.detach().float())
         self.traversable.append(traversable.detach().bool())
+        self.index.append(index.detach().long())
 
     def compute(self) -> dict[str, float]:
         def cat(state):
             return torch.cat(state) if isinstance(state, list) else state
 
-        return score_points(cat(self.pred), cat(self.target), cat(self.traversable), self.grid, self.thresholds)
+        pred, target, traversable, index = (cat(s) for s in (self.pred, self.target, self.traversable, self.index))
+        keep = torch.ones(len(index), dtype=torch.bool, device=index.device)
+        indexed = index >= 0
+        if indexed.any():
+            order = torch.argsort(index, stable=True)
+            first = torch.ones(len(index), dtype=torch.bool, device=index.device)
+            first[1:] = index[order][1:] != index[order][:-1]
+            keep[order] = first | ~indexed[order]
+        return score_points(pred[keep], target[keep], traversable[keep], self.grid, self.thresholds)
