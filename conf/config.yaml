@@ -29,6 +29,10 @@ stages: [stage1, stage2]
 # `ckpt_path=last` resumes each stage from <run>/<stage>/checkpoints/last.ckpt when it exists (use it with the
 # run's folder: hydra.run.dir=...); a finished stage then ends at once.
 ckpt_path: null
+# Checkpoints: <stage>/checkpoints/last.ckpt (written atomically) every N optimiser steps and at the end of a stage;
+# each records where in the data it was taken, so a killed run resumes exactly (docs/reliability.md). 0: at the end only.
+checkpoint:
+  every_n_steps: 25
 # Stage-2 heatmap pictures of a few fixed val samples (half occluded), at the start, every N optimiser steps and at
 # the end: <run>/stage2/images/step_<N>.png, and to TensorBoard / wandb when that is the logger. 0 turns them off.
 train_images:

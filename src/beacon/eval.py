@@ -1,7 +1,8 @@
 """``python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]``: evaluate a Stage-2 checkpoint.
 
 The model is rebuilt from the config saved in the checkpoint (not from today's defaults) and the checkpoint is read
-with ``torch.load(weights_only=True)`` — nothing in it is unpickled as code. The dataset's grid must match the
+with ``torch.load(weights_only=True)`` (:mod:`beacon.safe_load`) — nothing in it is unpickled as code, and a file
+that tries is refused. The dataset's grid must match the
 checkpoint's. Writes the same files as the end of training (``metrics.json``, ``eval/``) into ``out`` (default:
 ``eval_<split>/`` beside the checkpoint's run folder); evaluating twice gives identical metrics.
 """
@@ -11,16 +12,15 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import torch
-
 from beacon.data.store import open_split
 from beacon.evaluate import evaluate, provenance, table
 from beacon.lit.stages import Stage2Module
+from beacon.safe_load import UnsafeCheckpointError, load_checkpoint
 
 
 def load_stage2(checkpoint: str | Path) -> Stage2Module:
     """A Stage-2 module rebuilt from its checkpoint's saved config, with its weights."""
-    state = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    state = load_checkpoint(checkpoint)
     if "hyper_parameters" not in state or "model_config" not in state["hyper_parameters"]:
         raise ValueError(f"{checkpoint} is not a beacon Stage-2 Lightning checkpoint (no saved model config)")
     module = Stage2Module(**state["hyper_parameters"])
@@ -35,7 +35,10 @@ def main(argv: list[str] | None = None) -> None:
     if not options["ckpt"]:
         raise SystemExit("usage: python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]")
     checkpoint = Path(options["ckpt"])
-    module = load_stage2(checkpoint)
+    try:
+        module = load_stage2(checkpoint)
+    except (UnsafeCheckpointError, FileNotFoundError, ValueError) as error:
+        raise SystemExit(f"beacon.eval: {error}") from None
     dataset = open_split(cfg.data.root, options["split"])
     saved = (module.grid.extent_m, module.grid.cell_m)
     if (float(dataset.grid["extent_m"]), float(dataset.grid["cell_m"])) != saved:

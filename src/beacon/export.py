@@ -23,6 +23,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 from beacon.lit.stages import Stage1Module, Stage2Module
+from beacon.safe_load import load_checkpoint
 
 MODULES = {"stage1": Stage1Module, "stage2": Stage2Module}
 
@@ -135,7 +136,7 @@ def main(argv: list[str] | None = None) -> None:
     if "ckpt" not in options:
         raise SystemExit("usage: python -m beacon.export ckpt=PATH [merge=true] [out=DIR]")
     checkpoint = Path(options["ckpt"])
-    state = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    state = load_checkpoint(checkpoint)
     hparams = state["hyper_parameters"]
     stage = "stage1" if "model" not in {k.split(".")[0] for k in state["state_dict"]} else "stage2"
     module = MODULES[stage](**hparams)

@@ -35,6 +35,7 @@ from beacon.data.datamodule import BeaconDataModule
 from beacon.evaluate import evaluate, provenance, table
 from beacon.export import export
 from beacon.lit.heatmap_images import HeatmapImages
+from beacon.lit.resume import AtomicCheckpointIO, TrainingPosition
 from beacon.lit.stages import Stage1Module, Stage2Module
 
 STAGES = {"stage1": Stage1Module, "stage2": Stage2Module}
@@ -78,7 +79,6 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     stages = list(cfg.stages)
     if not stages or stages[-1] != "stage2" or any(s not in STAGES for s in stages):
         raise ValueError(f"stages must be [stage1, stage2] or [stage2], got {stages}")
-    L.seed_everything(int(cfg.seed), workers=True)
     if rank_zero_only.rank == 0:
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
@@ -87,21 +87,31 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         num_workers=int(cfg.data.loader.num_workers),
         build_if_missing=bool(cfg.data.loader.build_if_missing),
         build_config=cfg.data,
+        seed=int(cfg.seed),
     )
     data.prepare_data()
+    data.check_matches(cfg.data)
     data.setup()
     model_config = OmegaConf.to_container(cfg.model, resolve=True)
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     vlm_state = None
     trained: list[dict[str, Any]] = []
     for stage in stages:
+        # Seeded per stage: a stage's initialisation and randomness do not depend on whether the previous stage
+        # trained in this process or was restored from its checkpoint (exact resume).
+        L.seed_everything(int(cfg.seed), workers=True)
         optim = OmegaConf.to_container(cfg.optim[stage], resolve=True)
         data.batch_size = int(optim["batch_size"])
         module = STAGES[stage](model_config, grid, optim)
         if stage == "stage2" and vlm_state is not None:
             module.model.vlm.load_state_dict(vlm_state)
-        checkpoints = ModelCheckpoint(dirpath=run_dir / stage / "checkpoints", save_last=True)
-        callbacks: list[L.Callback] = [checkpoints]
+        checkpoints = ModelCheckpoint(
+            dirpath=run_dir / stage / "checkpoints",
+            save_last=True,
+            every_n_train_steps=int(cfg.checkpoint.every_n_steps) or None,
+        )
+        position = TrainingPosition(data.train_sampler, int(optim["batch_size"]))
+        callbacks: list[L.Callback] = [position, checkpoints]  # position first: a checkpoint counts its batch
         if stage == "stage2" and cfg.train_images.every_n_steps:
             samples = image_samples(data.splits["val"], int(cfg.train_images.samples))
             callbacks.append(HeatmapImages(samples, run_dir / stage / "images", int(cfg.train_images.every_n_steps)))
@@ -111,6 +121,8 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
             default_root_dir=str(run_dir / stage),
             logger=instantiate(cfg.logger, save_dir=str(run_dir / stage)),
             callbacks=callbacks,
+            plugins=[AtomicCheckpointIO()],
+            use_distributed_sampler=False,  # ResumableShuffle shards across ranks itself
             limit_val_batches=0,
             num_sanity_val_steps=0,
         )
@@ -119,7 +131,8 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         if resume is not None and trainer.is_global_zero:
             print(f"{stage}: resuming from {last}")
         started = time.perf_counter()
-        trainer.fit(module, train_dataloaders=data.train_dataloader(), ckpt_path=resume)
+        trainer.fit(module, train_dataloaders=data.train_dataloader(), ckpt_path=resume, weights_only=True)
+        trainer.save_checkpoint(last)  # the end of the stage (the periodic ones may have stopped short of it)
         loss = trainer.callback_metrics.get(f"{stage}/loss")
         trained.append(
             {
@@ -127,7 +140,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
                 "steps": trainer.global_step,
                 "seconds": time.perf_counter() - started,
                 "loss": float(loss) if loss is not None else float("nan"),
-                "checkpoint": checkpoints.last_model_path,
+                "checkpoint": str(last),
                 "devices": trainer.world_size,
             }
         )
@@ -139,7 +152,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         module.model,
         data.splits["val"],
         run_dir,
-        provenance(model_config, Path(str(cfg.data.root)), Path(checkpoints.last_model_path or "")),
+        provenance(model_config, Path(str(cfg.data.root)), last),
     )
     if rank_zero_only.rank == 0:
         print_summary(cfg, run_dir, trained, metrics)

@@ -22,7 +22,8 @@ import torch
 from lightning.pytorch.utilities import rank_zero_only
 from torch.utils.data import DataLoader
 
-from beacon.data.store import MANIFEST, open_split
+from beacon.data.sampler import ResumableShuffle
+from beacon.data.store import MANIFEST, DatasetError, open_split, read_manifest
 
 TENSOR_KEYS = ("depth", "intrinsics", "cam_to_agent", "target_xy", "region_mask", "traversable")
 TEXT_KEYS = ("instruction", "stage1_answer", "sample_id", "scene_id", "family", "relation")
@@ -59,7 +60,9 @@ class BeaconDataModule(L.LightningDataModule):
     """Train and val loaders over a built dataset; builds the dataset first when it is missing (and says so).
 
     ``build_config`` is the ``data`` config to build from (required when ``build_if_missing`` may trigger);
-    ``tokenize`` maps a list of instructions to ``input_ids`` / ``attention_mask`` tensors.
+    ``tokenize`` maps a list of instructions to ``input_ids`` / ``attention_mask`` tensors. The train loader
+    shuffles with :class:`~beacon.data.sampler.ResumableShuffle` (``seed``; sharded across DDP ranks itself, so
+    Lightning's ``use_distributed_sampler`` stays off).
     """
 
     def __init__(
@@ -70,8 +73,11 @@ class BeaconDataModule(L.LightningDataModule):
         build_if_missing: bool = True,
         build_config: Any = None,
         tokenize: Tokenize | None = None,
+        seed: int = 0,
     ) -> None:
         super().__init__()
+        self.seed = seed
+        self.train_sampler: ResumableShuffle | None = None
         self.root = Path(root)
         self.batch_size = batch_size
         self.num_workers = num_workers
@@ -94,16 +100,43 @@ class BeaconDataModule(L.LightningDataModule):
 
         build(self.build_config)
 
+    def check_matches(self, data_config: Any) -> None:
+        """Refuse a dataset built with other views, image size or grid than ``data_config`` (what the model is
+        configured for), naming each difference — before any training starts."""
+        built = read_manifest(self.root)["config"]
+        wanted = {
+            "num_views": int(data_config.num_views),
+            "image_size": int(data_config.image_size),
+            "grid.extent_m": float(data_config.grid.extent_m),
+            "grid.cell_m": float(data_config.grid.cell_m),
+        }
+        found = {
+            "num_views": int(built["num_views"]),
+            "image_size": int(built["image_size"]),
+            "grid.extent_m": float(built["grid"]["extent_m"]),
+            "grid.cell_m": float(built["grid"]["cell_m"]),
+        }
+        differences = [
+            f"{key}: dataset {found[key]}, config {wanted[key]}" for key in wanted if found[key] != wanted[key]
+        ]
+        if differences:
+            raise DatasetError(
+                f"the dataset at {self.root} was built for another setup ({'; '.join(differences)}); "
+                "point data.root at a dataset built with this config, or build one (python -m beacon.data.build)"
+            )
+
     def setup(self, stage: str | None = None) -> None:
         for split in ("train", "val"):
             if split not in self.splits:
                 self.splits[split] = open_split(self.root, split)
+        if self.train_sampler is None:
+            self.train_sampler = ResumableShuffle(len(self.splits["train"]), self.seed)
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
         return DataLoader(
             self.splits[split],
             batch_size=self.batch_size,
-            shuffle=shuffle,
+            sampler=self.train_sampler if shuffle else None,
             num_workers=self.num_workers,
             collate_fn=partial(collate, tokenize=self.tokenize),
             persistent_workers=self.num_workers > 0,

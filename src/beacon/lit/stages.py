@@ -23,12 +23,27 @@ from beacon.models.composed import build_model, build_vlm
 from beacon.models.losses.lm import LanguageModellingLoss
 
 
+class NonFiniteLossError(FloatingPointError):
+    """Training produced a NaN or infinite loss."""
+
+
 class _Stage(L.LightningModule):
     def __init__(self, model_config: dict[str, Any], grid: dict[str, float], optim: dict[str, Any]) -> None:
         super().__init__()
         self.save_hyperparameters()
         self.grid = BEVGrid(float(grid["extent_m"]), float(grid["cell_m"]))
         self.optim = optim
+
+    def _checked(self, loss: torch.Tensor, batch: dict, batch_index: int) -> torch.Tensor:
+        """The loss, or a NonFiniteLossError naming the step and samples — raised before the backward pass, so no
+        weight is touched and the last checkpoint stays the last good one."""
+        if not torch.isfinite(loss):
+            raise NonFiniteLossError(
+                f"{type(self).__name__}: loss is {loss.item()} at global step {self.global_step}, batch {batch_index} "
+                f"of epoch {self.current_epoch} (samples {batch['sample_id']}); the last good checkpoint is kept. "
+                "trainer.detect_anomaly=true finds the operation that produced it."
+            )
+        return loss
 
     def _parameter_groups(self) -> list[dict[str, Any]]:
         return [{"params": [p for p in self.parameters() if p.requires_grad], "lr": self.optim["lr"]}]
@@ -49,7 +64,7 @@ class Stage1Module(_Stage):
         self.loss = LanguageModellingLoss()
 
     def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
-        loss = self.loss(self.vlm(batch, answers=batch["stage1_answer"]), batch)
+        loss = self._checked(self.loss(self.vlm(batch, answers=batch["stage1_answer"]), batch), batch, batch_index)
         self.log("stage1/loss", loss, prog_bar=True, batch_size=len(batch["instruction"]))
         return loss
 
@@ -72,7 +87,7 @@ class Stage2Module(_Stage):
 
     def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
         output = self.model(batch)
-        loss = self.model.loss(output.head, batch)
+        loss = self._checked(self.model.loss(output.head, batch), batch, batch_index)
         self.log("stage2/loss", loss, prog_bar=True, batch_size=len(batch["instruction"]))
         return loss
 

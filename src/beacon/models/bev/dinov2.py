@@ -20,6 +20,7 @@ from torch import nn
 from beacon.geometry import BEVGrid
 from beacon.models.bev.lift import lift_to_bev
 from beacon.registry import register
+from beacon.safe_load import load_checkpoint
 
 MODEL_NAME = "vit_small_patch14_dinov2"
 PATCH_SIZE = 14
@@ -34,7 +35,7 @@ def load_state_dict(path: str | Path) -> dict[str, torch.Tensor]:
         from safetensors.torch import load_file
 
         return load_file(str(path))
-    return torch.load(path, map_location="cpu", weights_only=True)
+    return load_checkpoint(path)
 
 
 @register("image_branch", "dinov2_vits14")

@@ -1,0 +1,65 @@
+"""A real training process killed with SIGKILL in Stage 1 and again in Stage 2, mid-epoch, resumes with
+``ckpt_path=last`` and ends with exactly the metrics of an uninterrupted run (same seed, deterministic mode)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+from tests.lit.conftest import beacon
+
+
+def _options(tmp_path: Path) -> list[str]:
+    return [
+        "experiment=smoke",
+        f"paths.data_dir={tmp_path / 'data'}",
+        "trainer.deterministic=true",
+        "trainer.max_epochs=-1",
+        "optim.stage1.max_steps=40",  # 5 epochs of the 8-batch smoke split: kills land mid-epoch, resumes cross epochs
+        "optim.stage2.max_steps=20",
+        "checkpoint.every_n_steps=5",
+        "train_images.every_n_steps=0",
+    ]
+
+
+def _kill_after_first_checkpoint(command: list[str], checkpoint: Path, timeout_s: float = 300.0) -> int:
+    """Start the run, SIGKILL it as soon as ``checkpoint`` exists; return the global step that checkpoint holds."""
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + timeout_s
+    while not checkpoint.is_file():
+        assert process.poll() is None, f"the run ended before {checkpoint} appeared: {process.stderr.read()[-2000:]}"
+        assert time.monotonic() < deadline, "no checkpoint in time"
+        time.sleep(0.02)
+    process.kill()
+    process.wait(timeout=60)
+    return int(torch.load(checkpoint, weights_only=True, map_location="cpu")["global_step"])
+
+
+def test_sigkill_in_both_stages_then_resume_gives_the_uninterrupted_metrics(tmp_path) -> None:
+    options = _options(tmp_path)
+    beacon("train", *options, f"hydra.run.dir={tmp_path / 'reference'}")
+    reference = json.loads((tmp_path / "reference" / "metrics.json").read_text())
+
+    run = tmp_path / "killed"
+    command = [sys.executable, "-m", "beacon.train", *options, f"hydra.run.dir={run}", "ckpt_path=last"]
+    stage1_step = _kill_after_first_checkpoint(command, run / "stage1" / "checkpoints" / "last.ckpt")
+    assert 0 < stage1_step < 40 and stage1_step % 8 != 0, f"stage 1 killed at step {stage1_step}: not mid-epoch"
+    stage2_step = _kill_after_first_checkpoint(command, run / "stage2" / "checkpoints" / "last.ckpt")
+    assert 0 < stage2_step < 20
+    assert not (run / "metrics.json").exists()
+    resumed = beacon("train", *options, f"hydra.run.dir={run}", "ckpt_path=last")
+    assert "stage2: resuming" in resumed.stdout
+
+    metrics = json.loads((run / "metrics.json").read_text())
+    for block in ("val", "val_occluded", "by_family", "by_relation"):
+        assert metrics[block] == reference[block], block
+    stage2 = torch.load(run / "stage2" / "checkpoints" / "last.ckpt", weights_only=True, map_location="cpu")
+    expected = torch.load(tmp_path / "reference" / "stage2" / "checkpoints" / "last.ckpt", weights_only=True)
+    assert stage2["global_step"] == expected["global_step"] == 20
+    for name, tensor in expected["state_dict"].items():
+        assert torch.equal(stage2["state_dict"][name], tensor), name
