@@ -3,7 +3,8 @@
 Batch (dict): ``rgb`` uint8 (B, V, 3, H, W); ``depth`` float32 (B, V, H, W) (0 = invalid); ``intrinsics``
 (B, V, 3, 3); ``cam_to_agent`` (B, V, 4, 4); ``target_xy`` (B, 2); ``region_mask`` and ``traversable`` bool
 (B, G, G); ``occluded`` bool (B,); ``index`` int64 (B,), the sample's position in its split (results gathered
-from several processes are put back in order by it, and padding duplicates dropped); ``input_ids`` /
+from several processes are put back in order by it, and padding duplicates dropped); ``invalid_depth`` (int, the
+depth values :func:`beacon.data.validate.check_batch` zeroed); ``input_ids`` /
 ``attention_mask`` from the tokeniser when one is given; lists of str ``instruction``, ``stage1_answer``,
 ``sample_id``, ``scene_id``, ``family``, ``relation``.
 """
@@ -24,6 +25,7 @@ from torch.utils.data import DataLoader
 
 from beacon.data.sampler import ResumableShuffle
 from beacon.data.store import MANIFEST, DatasetError, open_split, read_manifest
+from beacon.data.validate import check_batch
 
 TENSOR_KEYS = ("depth", "intrinsics", "cam_to_agent", "target_xy", "region_mask", "traversable")
 TEXT_KEYS = ("instruction", "stage1_answer", "sample_id", "scene_id", "family", "relation")
@@ -41,6 +43,7 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
         batch[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     for key in TEXT_KEYS:
         batch[key] = [s[key] for s in samples]
+    batch = check_batch(batch)
     if tokenize is not None:
         batch.update(tokenize(batch["instruction"]))
     return batch

@@ -15,6 +15,8 @@ SpatialVLA add theirs before the projector too).
 
 from __future__ import annotations
 
+import warnings
+
 import torch
 from torch import nn
 
@@ -110,6 +112,27 @@ class EgoAlignedVLM(nn.Module):
     def _words(self, text: str) -> list[int]:
         return self.tokenizer(text, add_special_tokens=False)["input_ids"]
 
+    def _instruction_ids(self, instruction: str) -> list[int]:
+        """Token ids of an instruction: unknown words become the tokenizer's unknown token and a longer instruction
+        is cut to ``max_instruction_tokens`` — each with a warning that says how much; empty ones are refused."""
+        if not instruction.strip():
+            raise ValueError("an instruction is empty")
+        ids = self._words(instruction)
+        unknown = self.tokenizer.unk_token_id
+        if unknown is not None and unknown in ids:
+            warnings.warn(
+                f"{ids.count(unknown)} of {len(ids)} tokens of {instruction!r} are unknown to the tokenizer "
+                f"(mapped to {self.tokenizer.unk_token})",
+                stacklevel=3,
+            )
+        if len(ids) > self.max_instruction_tokens:
+            warnings.warn(
+                f"instruction of {len(ids)} tokens truncated to max_instruction_tokens={self.max_instruction_tokens}: "
+                f"{instruction[:60]!r}…",
+                stacklevel=3,
+            )
+        return ids[: self.max_instruction_tokens]
+
     def _prompt_prefix(self) -> list[int]:
         ids = [self.tokenizer.bos_token_id] if self.tokenizer.bos_token_id is not None else []
         for name in VIEW_NAMES:
@@ -121,7 +144,7 @@ class EgoAlignedVLM(nn.Module):
         answers, labels (B, T) that are −100 everywhere but on the answer tokens and the end-of-sequence token."""
         rows, masks, labels = [], [], []
         for k, instruction in enumerate(instructions):
-            words = self._words(instruction)[: self.max_instruction_tokens]
+            words = self._instruction_ids(instruction)
             ids = self._prefix + words + [self.nav_token_id]
             mask = [0] * len(self._prefix) + [1] * (len(words) + 1)
             label = [IGNORE_INDEX] * len(ids)
