@@ -128,3 +128,30 @@ def test_traversability_estimate_from_a_wall_view() -> None:
     # Seen from a pose 1 m ahead and turned around, the same floor lands behind the reference pose.
     turned = traversability_estimate([(observation, Pose(1.0, 0.0, math.pi))], Pose(0.0, 0.0, 0.0), config)
     assert turned[row(-0.5), column] and not turned[row(1.5), column]
+
+
+def test_invalid_rendered_depth_is_zeroed_and_counted_by_the_pipeline() -> None:
+    from beacon.data.construction import ConstructionConfig, construct_observation
+    from beacon.sim.procedural.simulator import ProceduralSimulator
+
+    class BrokenDepth(ProceduralSimulator):
+        """Every render gets one NaN, one infinite and one negative depth value, as a faulty sensor might give."""
+
+        renders = 0
+
+        def render(self, *args, **kwargs):
+            observation = super().render(*args, **kwargs)
+            observation.depth[0, 0, :3] = (np.nan, np.inf, -2.0)
+            BrokenDepth.renders += 1
+            return observation
+
+    sim = BrokenDepth(scenes={"train": 1, "val": 1})
+    scene_id = sim.scene_ids("train")[0]
+    for group in sim.episodes(scene_id):
+        BrokenDepth.renders = 0
+        constructed, _ = construct_observation(sim, group, ConstructionConfig(grid=BEVGrid(6.4, 0.2)), image_size=32)
+        if constructed is not None:
+            break
+    assert constructed is not None and BrokenDepth.renders > 1  # the observation and its window
+    assert constructed.invalid_depth == 3 * BrokenDepth.renders
+    assert np.isfinite(constructed.observation.depth).all() and (constructed.observation.depth >= 0).all()

@@ -159,13 +159,14 @@ def _describe(split_dir: Path) -> dict[str, Any]:
         }
         for c in index["chunks"]
     ]
-    observations, rejected, pedestrians = [], Counter(), 0
+    observations, rejected, pedestrians, invalid_depth = [], Counter(), 0, 0
     dataset = StreamingDataset(str(split_dir))
     for i in range(sum(c["items"] for c in chunks)):  # not len(dataset): under DDP that is one rank's share
         item = dataset[i]
         meta = json.loads(item["meta"])
         rejected.update(meta["rejected"])
         pedestrians += len(meta["pedestrians_xy"]) > 0
+        invalid_depth += int(meta.get("invalid_depth", 0))
         observations.append(
             {
                 "observation_id": item["observation_id"],
@@ -183,6 +184,7 @@ def _describe(split_dir: Path) -> dict[str, Any]:
         "index_sha256": sha256_file(split_dir / "index.json"),
         "rejected": dict(rejected),
         "observations_with_pedestrians": pedestrians,
+        "invalid_depth_values": invalid_depth,
     }
 
 

@@ -19,6 +19,7 @@ import torch
 from scipy.ndimage import binary_dilation
 
 from beacon.data.stage1 import answer
+from beacon.data.validate import sanitise_depth
 from beacon.geometry import BEVGrid, geodesic_distance, project_points, unproject_depth
 from beacon.sim.protocol import Episode, Observation, Pose, Simulator
 
@@ -57,6 +58,7 @@ class ConstructedObservation:
     records: list[dict]
     region_masks: list[np.ndarray]
     pedestrians_xy: list[list[float]]
+    invalid_depth: int = 0  # depth values (NaN, inf, negative) of the observation and its window set to 0
 
 
 def _depth_at(depth: np.ndarray, u: float, v: float) -> float:
@@ -199,7 +201,16 @@ def construct_observation(
         return None, rejected
     first = kept[0]
     start, scene_id, timestep = first.start, first.scene_id, first.timestep
-    observation = sim.render(scene_id, start, timestep, image_size)
+    invalid_depth = 0
+
+    def render(pose: Pose, step: int, size: int | None) -> Observation:
+        nonlocal invalid_depth
+        observation = sim.render(scene_id, pose, step, size)
+        observation.depth, count = sanitise_depth(observation.depth)
+        invalid_depth += count
+        return observation
+
+    observation = render(start, timestep, image_size)
     oracle = sim.traversable_map(scene_id, start, config.grid)
     if config.region_source == "oracle":
         supervision = oracle
@@ -207,7 +218,7 @@ def construct_observation(
         window = [(observation, start)]
         for episode in kept:
             for pose, step in episode.window:
-                window.append((sim.render(scene_id, pose, step, config.window_image_size), pose))
+                window.append((render(pose, step, config.window_image_size), pose))
         supervision = traversability_estimate(window, start, config)
 
     records, masks = [], []
@@ -245,7 +256,10 @@ def construct_observation(
         masks.append(mask)
     if not records:
         return None, rejected
-    return ConstructedObservation(observation, oracle, records, masks, visible_pedestrians(observation)), rejected
+    constructed = ConstructedObservation(
+        observation, oracle, records, masks, visible_pedestrians(observation), invalid_depth=invalid_depth
+    )
+    return constructed, rejected
 
 
 def visible_pedestrians(observation: Observation) -> list[list[float]]:

@@ -49,6 +49,7 @@ def split_statistics(info: dict[str, Any]) -> dict[str, Any]:
             sum(r["has_counterfactual"] for r in landmark) / max(len(landmark), 1), 4
         ),
         "rejected": info.get("rejected", {}),
+        "invalid_depth_values": info.get("invalid_depth_values", 0),
         "build_seconds": info.get("build_seconds"),
     }
 

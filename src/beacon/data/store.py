@@ -53,7 +53,12 @@ def encode_item(observation_id: str, scene_id: str, constructed, rejected: dict[
     """One store item from a :class:`beacon.data.construction.ConstructedObservation`."""
     obs = constructed.observation
     depth_mm = np.clip(np.round(np.nan_to_num(obs.depth, nan=0.0, posinf=0.0) * 1000.0), 0, 65535).astype(np.uint16)
-    meta = {"records": constructed.records, "rejected": rejected, "pedestrians_xy": constructed.pedestrians_xy}
+    meta = {
+        "records": constructed.records,
+        "rejected": rejected,
+        "pedestrians_xy": constructed.pedestrians_xy,
+        "invalid_depth": constructed.invalid_depth,
+    }
     return {
         "observation_id": observation_id,
         "scene_id": scene_id,

@@ -7,7 +7,8 @@ model's, non-finite or non-positive focal lengths, non-rigid ``cam_to_agent`` (r
 ``1e-3``, a reflection, or a bottom row other than ``0 0 0 1``), and empty instructions.
 
 Repaired and counted: depth values that are NaN, infinite or negative become 0 — the "invalid" value every
-geometry op already skips — and the count is returned (and warned about once per call).
+geometry op already skips — and the count is returned (and warned about once per call). The construction
+pipeline applies the same :func:`sanitise_depth` to every rendered view and records the count per observation.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import warnings
 from typing import Any
 
+import numpy as np
 import torch
 
 
@@ -45,6 +47,18 @@ def check_rigid(cam_to_agent: torch.Tensor, name: str = "cam_to_agent") -> None:
     )
     _expect(bool((torch.linalg.det(rotation) > 0).all()), f"{name} contains a reflection (rotation determinant < 0)")
     _expect(bool((bottom.abs() <= RIGID_TOLERANCE).all()), f"{name}'s bottom row must be [0, 0, 0, 1]")
+
+
+def sanitise_depth(depth):
+    """Depth (any shape, numpy or torch) with NaN, infinite and negative values set to 0, and how many there were.
+    Returns the input itself when it is clean."""
+    if isinstance(depth, torch.Tensor):
+        invalid = ~torch.isfinite(depth) | (depth < 0)
+        count = int(invalid.sum())
+        return (depth.masked_fill(invalid, 0.0) if count else depth), count
+    invalid = ~np.isfinite(depth) | (depth < 0)
+    count = int(invalid.sum())
+    return (np.where(invalid, 0.0, depth).astype(depth.dtype) if count else depth), count
 
 
 def check_batch(batch: dict[str, Any], num_views: int | None = None) -> dict[str, Any]:
@@ -85,10 +99,8 @@ def check_batch(batch: dict[str, Any], num_views: int | None = None) -> dict[str
     )
     empty = [k for k, text in enumerate(instructions) if not isinstance(text, str) or not text.strip()]
     _expect(not empty, f"instructions {empty} are empty or not strings")
-    invalid = ~torch.isfinite(depth) | (depth < 0)
-    count = int(invalid.sum())
     out = dict(batch)
-    out["depth"] = depth.masked_fill(invalid, 0.0) if count else depth
+    out["depth"], count = sanitise_depth(depth)
     out["invalid_depth"] = count
     if count:
         warnings.warn(
