@@ -1,4 +1,5 @@
-"""``python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]``: evaluate a Stage-2 checkpoint.
+"""``python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]``: evaluate a Stage-2 checkpoint;
+``python -m beacon.eval baseline=NAME`` scores a baseline (:mod:`beacon.baselines.scoring`) the same way.
 
 The model is rebuilt from the config saved in the checkpoint (not from today's defaults) and the checkpoint is read
 with ``torch.load(weights_only=True)`` (:mod:`beacon.safe_load`) — nothing in it is unpickled as code, and a file
@@ -28,12 +29,49 @@ def load_stage2(checkpoint: str | Path) -> Stage2Module:
     return module.eval()
 
 
+USAGE = (
+    "usage: python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]\n"
+    "       python -m beacon.eval baseline=NAME [baseline.path=FILE] [baseline.seed=0] [split=val] [out=DIR]"
+)
+
+
+def evaluate_baseline(cfg, options: dict[str, str]) -> None:
+    """``baseline=NAME``: score a reference predictor or a JSONL of external predictions like any model."""
+    from beacon.baselines.scoring import NAMES, predictions
+    from beacon.evaluate import points_result, write_evaluation
+    from beacon.geometry import BEVGrid
+
+    name = options["baseline"]
+    if name not in NAMES:
+        raise SystemExit(f"beacon.eval: unknown baseline {name!r}; available: {', '.join(NAMES)}")
+    dataset = open_split(cfg.data.root, options["split"])
+    grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
+    samples = [dataset[i] for i in range(len(dataset))]
+    train = open_split(cfg.data.root, "train").records() if name == "straight_ahead" else []
+    settings = {"path": options["baseline.path"], "seed": options["baseline.seed"]}
+    try:
+        pred, extra = predictions(name, samples, grid, train, settings)
+    except (ValueError, FileNotFoundError) as error:
+        raise SystemExit(f"beacon.eval: {error}") from None
+    out = Path(options["out"]) if options["out"] else Path(str(cfg.paths.runs_dir)) / "baselines" / name
+    info = {**provenance({"baseline": name, **settings}, Path(str(cfg.data.root))), "baseline": name}
+    metrics = write_evaluation(points_result(dataset, pred), dataset, out, info, extra=extra)
+    print(f"baseline {name} on {options['split']} — {out}\n{table(metrics)}")
+    for key in ("missing", "unparsable", "unreadable_lines", "unknown_sample_ids", "no_valid_floor_point"):
+        if extra["baseline"].get(key):
+            print(f"{key}: {extra['baseline'][key]}")
+
+
 def main(argv: list[str] | None = None) -> None:
     from beacon.cli import parse
 
-    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), {"ckpt": "", "split": "val", "out": ""})
+    defaults = {"ckpt": "", "split": "val", "out": "", "baseline": "", "baseline.path": "", "baseline.seed": "0"}
+    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), defaults)
+    if options["baseline"]:
+        evaluate_baseline(cfg, options)
+        return
     if not options["ckpt"]:
-        raise SystemExit("usage: python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]")
+        raise SystemExit(USAGE)
     checkpoint = Path(options["ckpt"])
     try:
         module = load_stage2(checkpoint)

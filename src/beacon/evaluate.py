@@ -122,9 +122,44 @@ def evaluate(
 
     Under DDP every rank predicts its share and gets the metrics; global rank 0 alone writes the files.
     """
+    result = predict(model, dataset, batch_size)
+
+    @torch.no_grad()
+    def heatmap(sample: dict) -> np.ndarray | None:
+        logits = model(collate([sample])).head.logits
+        return torch.sigmoid(logits[0]).numpy() if logits is not None else None
+
+    return write_evaluation(result, dataset, out_dir, provenance_info, heatmap, write=_world()[0] == 0)
+
+
+def points_result(dataset: SplitDataset, pred_xy: np.ndarray) -> dict[str, Any]:
+    """The :func:`predict`-style result of given predicted points (N, 2) for every sample of ``dataset``."""
+    if len(pred_xy) != len(dataset):
+        raise ValueError(f"{len(pred_xy)} predictions for {len(dataset)} samples")
+    samples = [dataset[i] for i in range(len(dataset))]
+    return {
+        "pred": torch.as_tensor(np.asarray(pred_xy), dtype=torch.float32),
+        "target": torch.from_numpy(np.stack([s["target_xy"] for s in samples])),
+        "traversable": torch.from_numpy(np.stack([s["traversable"] for s in samples])),
+        "occluded": torch.tensor([s["occluded"] for s in samples]),
+        "index": torch.arange(len(samples)),
+        **{key: [s[key] for s in samples] for key in _LISTS},
+    }
+
+
+def write_evaluation(
+    result: dict[str, Any],
+    dataset: SplitDataset,
+    out_dir: str | Path,
+    provenance_info: dict[str, Any],
+    heatmap=None,
+    extra: dict[str, Any] | None = None,
+    write: bool = True,
+) -> dict[str, Any]:
+    """Score a :func:`predict`-style result and write ``metrics.json`` (plus ``extra`` blocks), ``eval/`` and
+    the best / median / worst pictures (``heatmap(sample)`` gives the (G, G) map to draw, or None)."""
     out = Path(out_dir)
     grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
-    result = predict(model, dataset, batch_size)
     hits = per_sample(result["pred"], result["target"], result["traversable"], grid)
     occluded = result["occluded"].numpy()
     metrics = {
@@ -132,46 +167,40 @@ def evaluate(
         "val_occluded": summarise({k: v[occluded] for k, v in hits.items()}),
         "by_family": _breakdown(hits, result["family"]),
         "by_relation": _breakdown(hits, result["relation"]),
+        **(extra or {}),
         "provenance": provenance_info,
     }
-    if _world()[0] != 0:
+    if not write:
         return metrics
     (out / "eval").mkdir(parents=True, exist_ok=True)
     with open(out / "eval" / "predictions.jsonl", "w") as handle:
         for k, sample_id in enumerate(result["sample_id"]):
-            handle.write(
-                json.dumps(
-                    {
-                        "sample_id": sample_id,
-                        "pred_xy": result["pred"][k].tolist(),
-                        "target_xy": result["target"][k].tolist(),
-                        "occluded": bool(occluded[k]),
-                    }
-                )
-                + "\n"
-            )
+            record = {
+                "sample_id": sample_id,
+                "pred_xy": result["pred"][k].tolist(),
+                "target_xy": result["target"][k].tolist(),
+                "occluded": bool(occluded[k]),
+            }
+            handle.write(json.dumps(record) + "\n")
     (out / "eval" / "table.md").write_text(table(metrics) + "\n")
     temporary = out / ".metrics.json.tmp"
     temporary.write_text(json.dumps(metrics, indent=1))
     temporary.replace(out / "metrics.json")
-    _pictures(model, dataset, result, out / "eval" / "viz")
+    _pictures(dataset, result, out / "eval" / "viz", heatmap)
     return metrics
 
 
-@torch.no_grad()
-def _pictures(model, dataset: SplitDataset, result: dict, folder: Path) -> None:
+def _pictures(dataset: SplitDataset, result: dict, folder: Path, heatmap) -> None:
     from beacon.viz.prediction import render_prediction
 
     error = torch.linalg.vector_norm(result["pred"] - result["target"], dim=1).numpy()
     order = np.argsort(error)
     for name, index in (("best", order[0]), ("median", order[len(order) // 2]), ("worst", order[-1])):
         sample = dataset[int(index)]
-        output = model(collate([sample]))
-        probability = torch.sigmoid(output.head.logits[0]).numpy() if output.head.logits is not None else None
         render_prediction(
             sample,
             result["pred"][index].numpy(),
-            probability,
+            heatmap(sample) if heatmap is not None else None,
             folder / f"{name}.png",
             title=f"{name}: error {error[index]:.2f} m",
         )

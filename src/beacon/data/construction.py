@@ -224,6 +224,13 @@ def construct_observation(
     records, masks = [], []
     for k, episode in enumerate(kept):
         target = start.world_to_agent(np.asarray(episode.target_xy, dtype=np.float64))
+        cell = tuple(int(c) for c in config.grid.xy_to_cell(torch.as_tensor(target)))
+        if not oracle[cell]:
+            # A navigation target is a navigable place (the paper's targets are graph viewpoints): one whose cell
+            # the map marks as structure (within the agent radius of an obstacle) would make even a perfect
+            # prediction structurally invalid.
+            rejected["target_not_traversable"] += 1
+            continue
         mask = region_mask(supervision, target, config.grid, config.region_radius_m, config.snap_radius_m)
         if mask is None or not mask.any():
             rejected["no_region"] += 1
