@@ -136,3 +136,33 @@ def test_modes_list_the_views_a_predictor_sees(val) -> None:
     assert visible_views(sample, "oracle_view") == [oracle_view(sample["target_xy"], sample["cam_to_agent"])]
     with pytest.raises(ValueError, match="mode must be one of"):
         visible_views(sample, "best_view")
+
+
+def test_exported_prompts_and_all_view_answers_round_trip(val, tmp_path) -> None:
+    from beacon.baselines.export_prompts import POINT_FORMAT, export_prompts
+
+    dataset, samples, grid = val
+    for mode, per_sample in (("oracle_view", 1), ("all_views", 4)):
+        path = export_prompts(dataset, tmp_path / mode, mode, limit=5)
+        lines = [json.loads(line) for line in path.read_text().splitlines()]
+        assert [line["sample_id"] for line in lines] == [s["sample_id"] for s in samples[:5]]
+        for line, sample in zip(lines, samples[:5], strict=True):
+            assert len(line["views"]) == len(line["images"]) == per_sample
+            assert all((tmp_path / mode / image).is_file() for image in line["images"])
+            assert sample["instruction"] in line["robopoint"] and POINT_FORMAT in line["roborefer"]
+            assert line["robopoint"].startswith("<image>\n")
+        assert ("start your answer with the image index" in lines[0]["roborefer"]) == (mode == "all_views")
+    # all-views answers name their image first: "k: [(u, v)]"
+    oracle = [visible_floor_oracle(s) for s in samples]
+    answers = tmp_path / "answers.jsonl"
+    answers.write_text(
+        "".join(
+            json.dumps({"sample_id": s["sample_id"], "answer": f"image {p[0].view}: [({p[0].u:.6f}, {p[0].v:.6f})]"})
+            + "\n"
+            for s, p in zip(samples, oracle, strict=True)
+            if p
+        )
+    )
+    pred, extra = predictions("jsonl", samples, grid, [], {"path": str(answers)})
+    direct, _, _ = points_to_xy(oracle, samples, grid)
+    assert np.allclose(pred, direct, atol=1e-3) and extra["baseline"]["unparsable"] == 0

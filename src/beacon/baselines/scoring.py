@@ -5,6 +5,7 @@ A JSONL line is one sample's prediction, in one of three forms:
     {"sample_id": "...", "pred_xy": [x, y]}                        a BEV point, agent-frame metres
     {"sample_id": "...", "view": 0, "points": [[u, v], ...]}       image points in that view, u, v in [0, 1]
     {"sample_id": "...", "view": 0, "answer": "[(0.41, 0.62)]"}    a raw RoboPoint / RoboRefer answer
+    {"sample_id": "...", "answer": "2: [(0.41, 0.62)]"}            an all-views answer led by its image index
 
 Image points go through :mod:`beacon.baselines.image_space` (first point scored, "best point" reported beside
 it). A sample without a line, with a line that cannot be read, or with an answer that parses to no point is a
@@ -14,6 +15,7 @@ miss; all three are counted in ``metrics.json`` under ``baseline``.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +28,7 @@ from beacon.baselines.reference import median_train_distance, random_traversable
 from beacon.geometry import BEVGrid
 from beacon.metrics.navigation import per_sample, summarise
 
+_VIEW_PREFIX = re.compile(r"\s*(?:image\s*)?(\d)\s*:")  # "2: [(0.4, 0.6)]" in all-views answers
 REFERENCE = ("straight_ahead", "visible_floor_oracle", "random_traversable")
 NAMES = (*REFERENCE, "jsonl")
 
@@ -59,16 +62,20 @@ def _image_points(record: dict) -> list[ImagePoint] | None:
     """The record's image points, [] when it has none usable, None when it is a BEV record."""
     if "pred_xy" in record:
         return None
+    answer = record.get("answer")
+    prefixed = _VIEW_PREFIX.match(answer) if isinstance(answer, str) else None
     try:
-        view = int(record["view"])
-    except (KeyError, TypeError, ValueError):
+        view = int(record["view"]) if "view" in record else int(prefixed.group(1))
+    except (AttributeError, TypeError, ValueError):
         return []
+    if prefixed is not None:
+        answer = answer[prefixed.end() :]
     if "points" in record:
         try:
             return [ImagePoint(view, float(u), float(v)) for u, v in record["points"]]
         except (TypeError, ValueError):
             return []
-    return [ImagePoint(view, u, v) for u, v in parse_answer(record.get("answer")).points]
+    return [ImagePoint(view, u, v) for u, v in parse_answer(answer).points]
 
 
 def predictions(
