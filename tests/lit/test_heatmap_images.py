@@ -69,6 +69,8 @@ def _sample() -> dict:
         "traversable": np.ones((4, 4), bool),
         "occluded": False,
         "index": 0,
+        "grid_extent_m": GRID.extent_m,
+        "grid_cell_m": GRID.cell_m,
         **{key: "x" for key in ("instruction", "stage1_answer", "sample_id", "scene_id", "family", "relation")},
     }
 
@@ -89,6 +91,8 @@ def test_callback_saves_pictures_and_logs_them_to_tensorboard_and_wandb(tmp_path
         callback.on_train_batch_end(trainer, module)
     callback.on_train_end(trainer, module)
     assert sorted(p.name for p in (tmp_path / "images").iterdir()) == [
+        "final_0.png",
+        "final_1.png",
         "step_000000.png",
         "step_000005.png",
         "step_000007.png",

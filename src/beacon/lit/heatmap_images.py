@@ -1,6 +1,7 @@
 """Heatmap pictures during Stage 2: a fixed handful of val samples, predicted at the start, every ``every_n_steps``
 optimiser steps and at the end, drawn as one strip of BEV panels, saved as ``<stage>/images/step_<N>.png`` and logged to
 the run's logger when it takes images (TensorBoard's ``add_image``, wandb's ``log_image``; CSV keeps the files).
+At the end, each sample is also drawn in the full Figure-4 layout (``final_<k>.png``, as ``beacon.viz.predictions``).
 
 Each panel (nearest-upscaled, row = +x forward, column = +y left as in DESIGN §3): the predicted probability in
 red (opacity 0.75 × p) over the traversable map (light grey; structure dark), the target region's outline in
@@ -100,3 +101,24 @@ class HeatmapImages(L.Callback):
 
     def on_train_end(self, trainer: L.Trainer, module: L.LightningModule) -> None:
         self._draw(trainer, module)
+        if trainer.is_global_zero:
+            self._final_pictures(module)
+
+    @torch.no_grad()
+    def _final_pictures(self, module: L.LightningModule) -> None:
+        """The same samples in the full Figure-4 layout (views + thresholded heatmap): ``final_<k>.png``."""
+        from beacon.viz.prediction import render_prediction
+
+        was_training = module.training
+        module.eval()
+        for k, sample in enumerate(self.samples):
+            output = module.model(collate([sample]))
+            logits = output.head.logits
+            render_prediction(
+                sample,
+                module.model.predict_xy(output)[0].float().numpy(),
+                torch.sigmoid(logits[0]).float().numpy() if logits is not None else None,
+                self.folder / f"final_{k}.png",
+                title="end of Stage 2",
+            )
+        module.train(was_training)
