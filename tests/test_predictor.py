@@ -79,3 +79,22 @@ def test_modes_are_peaks_after_suppression_by_hand() -> None:
     assert [m[2] for m in modes] == pytest.approx([0.9, 0.7, 0.3])
     assert modes[1][:2] == pytest.approx((0.875 - 1.5, 0.875 - 1.5))
     assert heatmap_modes(probability, grid, k=3, radius_m=0.2)[1][2] == pytest.approx(0.8)
+
+
+def test_the_documented_example_runs(module_and_data, tiny_dataset, tmp_path, repo_root) -> None:
+    import subprocess
+    import sys
+
+    module, _ = module_and_data
+    checkpoint = tmp_path / "m.ckpt"
+    torch.save({"hyper_parameters": dict(module.hparams), "state_dict": module.state_dict()}, checkpoint)
+    script = repo_root / "experiments" / "predictor" / "example.py"
+    assert script.name in (repo_root / "docs" / "predictor.md").read_text()
+    result = subprocess.run(
+        [sys.executable, str(script), str(checkpoint), str(tiny_dataset), str(tmp_path / "p.png"), "3"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "modes (x, y, p):" in result.stdout and (tmp_path / "p.png").is_file()

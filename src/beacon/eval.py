@@ -29,6 +29,23 @@ def load_stage2(checkpoint: str | Path) -> Stage2Module:
     return module.eval()
 
 
+def model_and_split(checkpoint: Path, root, split: str, program: str) -> tuple[Stage2Module, object]:
+    """The checkpoint's Stage-2 module and the split to evaluate it on; a bad checkpoint, or data built on another
+    grid, ends ``program`` with a one-line message."""
+    try:
+        module = load_stage2(checkpoint)
+    except (UnsafeCheckpointError, FileNotFoundError, ValueError) as error:
+        raise SystemExit(f"{program}: {error}") from None
+    dataset = open_split(root, split)
+    saved = (module.grid.extent_m, module.grid.cell_m)
+    if (float(dataset.grid["extent_m"]), float(dataset.grid["cell_m"])) != saved:
+        raise SystemExit(
+            f"{program}: the dataset at {root} uses grid {dataset.grid}, the checkpoint {saved}: "
+            "use data built with the checkpoint's grid"
+        )
+    return module, dataset
+
+
 USAGE = (
     "usage: python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]\n"
     "       python -m beacon.eval baseline=NAME [baseline.path=FILE] [baseline.seed=0] [split=val] [out=DIR]"
@@ -73,17 +90,7 @@ def main(argv: list[str] | None = None) -> None:
     if not options["ckpt"]:
         raise SystemExit(USAGE)
     checkpoint = Path(options["ckpt"])
-    try:
-        module = load_stage2(checkpoint)
-    except (UnsafeCheckpointError, FileNotFoundError, ValueError) as error:
-        raise SystemExit(f"beacon.eval: {error}") from None
-    dataset = open_split(cfg.data.root, options["split"])
-    saved = (module.grid.extent_m, module.grid.cell_m)
-    if (float(dataset.grid["extent_m"]), float(dataset.grid["cell_m"])) != saved:
-        raise SystemExit(
-            f"the dataset at {cfg.data.root} uses grid {dataset.grid}, the checkpoint {saved}: "
-            "evaluate on data built with the checkpoint's grid"
-        )
+    module, dataset = model_and_split(checkpoint, cfg.data.root, options["split"], "beacon.eval")
     out = Path(options["out"]) if options["out"] else checkpoint.resolve().parents[2] / f"eval_{options['split']}"
     info = provenance(module.hparams["model_config"], Path(str(cfg.data.root)), checkpoint)
     metrics = evaluate(module.model, dataset, out, info)

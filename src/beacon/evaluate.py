@@ -2,7 +2,8 @@
 pictures, written into a run folder. Used at the end of ``beacon.train`` and by ``beacon.eval``.
 
 Writes ``metrics.json`` (``{"val": {...}, "val_occluded": {...}, "by_family": {...}, "by_relation": {...},
-"provenance": {...}}``: metrics in percent plus the sample count, broken down per instruction family and relation),
+"swap": {...}, "provenance": {...}}``: metrics in percent plus the sample count, broken down per instruction
+family and relation, and the counterfactual-swap test of whether the model reads the reference),
 ``eval/predictions.jsonl`` (``sample_id``, ``pred_xy``, ``target_xy``, ``occluded``), ``eval/table.md`` and
 ``eval/viz/{best,median,worst}.png``.
 """
@@ -77,6 +78,9 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
     for batch in track(loader, description=description, transient=True, disable=rank != 0):
         columns["pred"].append(model.predict_xy(model(batch)).float())
         columns["target"].append(batch["target_xy"])
+        swap_pred, swap_target = _swapped(model, batch)
+        columns["swap_pred"].append(swap_pred)
+        columns["swap_target"].append(swap_target)
         for key in ("traversable", "occluded", "index"):
             columns[key].append(batch[key])
         for key in _LISTS:
@@ -96,7 +100,53 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
     }
 
 
-_TENSORS = ("pred", "target", "traversable", "occluded", "index")
+_TENSORS = ("pred", "target", "traversable", "occluded", "index", "swap_pred", "swap_target")
+
+
+def _swapped(model, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    """Predictions (B, 2) under each sample's counterfactual instruction (the same views, another object) and the
+    counterfactual targets; NaN rows for samples without one."""
+    size = len(batch["instruction"])
+    pred = torch.full((size, 2), float("nan"))
+    target = torch.full((size, 2), float("nan"))
+    rows = [k for k, c in enumerate(batch["counterfactual"]) if c]
+    if rows:
+        index = torch.tensor(rows)
+        sub = {key: _take(value, rows, index) for key, value in batch.items()}
+        sub["instruction"] = [batch["counterfactual"][k]["instruction"] for k in rows]
+        pred[index] = model.predict_xy(model(sub)).float().cpu()
+        target[index] = torch.tensor([batch["counterfactual"][k]["target_xy"] for k in rows], dtype=torch.float32)
+    return pred, target
+
+
+def _take(value, rows: list[int], index: torch.Tensor):
+    """The batch entry ``value`` restricted to ``rows`` (tensors and lists; anything else as is)."""
+    if isinstance(value, torch.Tensor):
+        return value[index]
+    if isinstance(value, list):
+        return [value[k] for k in rows]
+    return value
+
+
+def swap_diagnostic(result: dict[str, Any], grid: BEVGrid) -> dict[str, Any]:
+    """The counterfactual-swap test over the samples that have a counterfactual (landmark references): how often
+    the prediction under the swapped instruction lies closer to the new target than to the original one
+    (``follows_swap``, percent), and the metrics under the original and the swapped instruction."""
+    rows = torch.isfinite(result["swap_target"][:, 0])
+    count = int(rows.sum())
+    if count == 0:
+        return {"count": 0}
+    pred, original, new = result["swap_pred"][rows], result["target"][rows], result["swap_target"][rows]
+    closer = torch.linalg.vector_norm(pred - new, dim=1) < torch.linalg.vector_norm(pred - original, dim=1)
+    traversable = result["traversable"][rows]
+    return {
+        "count": count,
+        "follows_swap": float(100.0 * closer.float().mean()),
+        "original": summarise(per_sample(result["pred"][rows], original, traversable, grid)),
+        "swapped": summarise(per_sample(pred, new, traversable, grid)),
+    }
+
+
 _LISTS = ("sample_id", "family", "relation")
 
 
@@ -112,6 +162,13 @@ def table(metrics: dict[str, dict]) -> str:
     for subset in ("val", "val_occluded"):
         m = metrics[subset]
         lines.append(f"| {subset} | {m['count']} | " + " | ".join(f"{m[k]:.2f}" for k in TABLE_KEYS) + " |")
+    swap = metrics.get("swap", {})
+    if swap.get("count"):
+        lines.append(
+            f"\ncounterfactual swap ({swap['count']} landmark samples): follows_swap {swap['follows_swap']:.1f}%, "
+            f"geo_acc_mean {swap['original']['geo_acc_mean']:.2f} with the original instruction, "
+            f"{swap['swapped']['geo_acc_mean']:.2f} with the swapped one (against its new target)"
+        )
     return "\n".join(lines)
 
 
@@ -167,6 +224,7 @@ def write_evaluation(
         "val_occluded": summarise({k: v[occluded] for k, v in hits.items()}),
         "by_family": _breakdown(hits, result["family"]),
         "by_relation": _breakdown(hits, result["relation"]),
+        **({"swap": swap_diagnostic(result, grid)} if "swap_pred" in result else {}),
         **(extra or {}),
         "provenance": provenance_info,
     }

@@ -6,7 +6,8 @@ Batch (dict): ``rgb`` uint8 (B, V, 3, H, W); ``depth`` float32 (B, V, H, W) (0 =
 from several processes are put back in order by it, and padding duplicates dropped); ``invalid_depth`` (int, the
 depth values :func:`beacon.data.validate.check_batch` zeroed); ``input_ids`` /
 ``attention_mask`` from the tokeniser when one is given; lists of str ``instruction``, ``stage1_answer``,
-``sample_id``, ``scene_id``, ``family``, ``relation``.
+``sample_id``, ``scene_id``, ``family``, ``relation``; ``counterfactual`` a list of dicts (``instruction``,
+``target_xy``, …: the same observation asked about another object) or None.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
         batch[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     for key in TEXT_KEYS:
         batch[key] = [s[key] for s in samples]
+    batch["counterfactual"] = [s.get("counterfactual") for s in samples]
     batch = check_batch(batch)
     if tokenize is not None:
         batch.update(tokenize(batch["instruction"]))

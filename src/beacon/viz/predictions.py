@@ -68,20 +68,14 @@ def render_predictions(model, dataset, out: str | Path, n: int = 16) -> Path:
 
 def main(argv: list[str] | None = None) -> None:
     from beacon.cli import parse
-    from beacon.data import open_split
-    from beacon.eval import load_stage2
-    from beacon.safe_load import UnsafeCheckpointError
+    from beacon.eval import model_and_split
 
     defaults = {"ckpt": "", "n": "16", "split": "val", "limit": "0", "out": ""}
     cfg, options = parse(list(sys.argv[1:] if argv is None else argv), defaults)
     if not options["ckpt"]:
         raise SystemExit("usage: python -m beacon.viz.predictions ckpt=PATH [n=16] [split=val] [limit=0] [out=DIR]")
     checkpoint = Path(options["ckpt"])
-    try:
-        module = load_stage2(checkpoint)
-    except (UnsafeCheckpointError, FileNotFoundError, ValueError) as error:
-        raise SystemExit(f"beacon.viz.predictions: {error}") from None
-    dataset = open_split(cfg.data.root, options["split"])
+    module, dataset = model_and_split(checkpoint, cfg.data.root, options["split"], "beacon.viz.predictions")
     limit = int(options["limit"])
     if limit > 0:
         dataset = _Limited(dataset, limit)

@@ -1,0 +1,50 @@
+"""The counterfactual-swap diagnostic against two hand-made models: one that reads the instruction (it follows
+every swap) and one that ignores it (it follows none)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+import torch
+
+from beacon.data import open_split
+from beacon.evaluate import evaluate
+
+
+class _Oracle(torch.nn.Module):
+    """Answers the target of the instruction it is asked about its sample's observation (the sample's own or its
+    counterfactual one); with ``ignore_words``, the sample's original target whatever it is asked."""
+
+    def __init__(self, dataset, ignore_words: bool) -> None:
+        super().__init__()
+        self.targets = {}
+        for i in range(len(dataset)):
+            sample = dataset[i]
+            self.targets[(sample["sample_id"], sample["instruction"])] = sample["target_xy"]
+            self.targets[sample["sample_id"]] = sample["target_xy"]
+            if sample["counterfactual"]:
+                counterfactual = sample["counterfactual"]
+                self.targets[(sample["sample_id"], counterfactual["instruction"])] = counterfactual["target_xy"]
+        self.ignore_words = ignore_words
+
+    def forward(self, batch):
+        pairs = zip(batch["sample_id"], batch["instruction"], strict=True)
+        xy = [self.targets[sample_id if self.ignore_words else (sample_id, text)] for sample_id, text in pairs]
+        return SimpleNamespace(xy=torch.tensor([list(map(float, p)) for p in xy]), head=SimpleNamespace(logits=None))
+
+    def predict_xy(self, output):
+        return output.xy
+
+
+@pytest.mark.parametrize("ignore_words, follows", [(False, 100.0), (True, 0.0)])
+def test_follows_swap_separates_reading_from_ignoring(tiny_dataset, tmp_path, ignore_words, follows) -> None:
+    dataset = open_split(tiny_dataset, "val")
+    metrics = evaluate(_Oracle(dataset, ignore_words), dataset, tmp_path, {})
+    swap = metrics["swap"]
+    expected = sum(1 for i in range(len(dataset)) if dataset[i]["counterfactual"])
+    assert swap["count"] == expected > 0
+    assert swap["follows_swap"] == follows
+    assert swap["original"]["euc_acc_mean"] == 100.0
+    assert (swap["swapped"]["euc_acc_mean"] == 100.0) == (not ignore_words)
+    assert "counterfactual swap" in (tmp_path / "eval" / "table.md").read_text()
