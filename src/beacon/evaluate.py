@@ -76,9 +76,10 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
     columns: dict[str, list] = {key: [] for key in (*_TENSORS, *_LISTS)}
     description = f"evaluating {len(shard)} samples" + (f" on each of {world} ranks" if world > 1 else "")
     for batch in track(loader, description=description, transient=True, disable=rank != 0):
-        columns["pred"].append(model.predict_xy(model(batch)).float())
+        output = model(batch)
+        columns["pred"].append(model.predict_xy(output).float())
         columns["target"].append(batch["target_xy"])
-        swap_pred, swap_target = _swapped(model, batch)
+        swap_pred, swap_target = _swapped(model, batch, getattr(output, "bev", None))
         columns["swap_pred"].append(swap_pred)
         columns["swap_target"].append(swap_target)
         for key in ("traversable", "occluded", "index"):
@@ -103,9 +104,10 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
 _TENSORS = ("pred", "target", "traversable", "occluded", "index", "swap_pred", "swap_target")
 
 
-def _swapped(model, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+def _swapped(model, batch: dict, bev: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
     """Predictions (B, 2) under each sample's counterfactual instruction (the same views, another object) and the
-    counterfactual targets; NaN rows for samples without one."""
+    counterfactual targets; NaN rows for samples without one. ``bev``: the batch's F_BEV, reused (it does not
+    depend on the instruction)."""
     size = len(batch["instruction"])
     pred = torch.full((size, 2), float("nan"))
     target = torch.full((size, 2), float("nan"))
@@ -114,7 +116,8 @@ def _swapped(model, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
         index = torch.tensor(rows)
         sub = {key: _take(value, rows, index) for key, value in batch.items()}
         sub["instruction"] = [batch["counterfactual"][k]["instruction"] for k in rows]
-        pred[index] = model.predict_xy(model(sub)).float().cpu()
+        output = model(sub, bev=bev[index]) if bev is not None else model(sub)
+        pred[index] = model.predict_xy(output).float().cpu()
         target[index] = torch.tensor([batch["counterfactual"][k]["target_xy"] for k in rows], dtype=torch.float32)
     return pred, target
 
@@ -129,19 +132,23 @@ def _take(value, rows: list[int], index: torch.Tensor):
 
 
 def swap_diagnostic(result: dict[str, Any], grid: BEVGrid) -> dict[str, Any]:
-    """The counterfactual-swap test over the samples that have a counterfactual (landmark references): how often
-    the prediction under the swapped instruction lies closer to the new target than to the original one
-    (``follows_swap``, percent), and the metrics under the original and the swapped instruction."""
+    """The counterfactual-swap test over the samples that have a counterfactual (landmark references):
+    ``follows_swap``, the percentage whose prediction moved at least one grid cell closer to the new target when
+    the instruction was swapped; ``moved``, the percentage whose prediction moved at least one cell at all; and
+    the metrics under the original and the swapped instruction, each against its own target."""
     rows = torch.isfinite(result["swap_target"][:, 0])
     count = int(rows.sum())
     if count == 0:
         return {"count": 0}
     pred, original, new = result["swap_pred"][rows], result["target"][rows], result["swap_target"][rows]
-    closer = torch.linalg.vector_norm(pred - new, dim=1) < torch.linalg.vector_norm(pred - original, dim=1)
+    before = result["pred"][rows]
+    toward = torch.linalg.vector_norm(before - new, dim=1) - torch.linalg.vector_norm(pred - new, dim=1)
+    moved = torch.linalg.vector_norm(pred - before, dim=1) >= grid.cell_m - 1e-6
     traversable = result["traversable"][rows]
     return {
         "count": count,
-        "follows_swap": float(100.0 * closer.float().mean()),
+        "follows_swap": float(100.0 * (toward >= grid.cell_m - 1e-6).float().mean()),
+        "moved": float(100.0 * moved.float().mean()),
         "original": summarise(per_sample(result["pred"][rows], original, traversable, grid)),
         "swapped": summarise(per_sample(pred, new, traversable, grid)),
     }
@@ -166,6 +173,7 @@ def table(metrics: dict[str, dict]) -> str:
     if swap.get("count"):
         lines.append(
             f"\ncounterfactual swap ({swap['count']} landmark samples): follows_swap {swap['follows_swap']:.1f}%, "
+            f"moved {swap['moved']:.1f}%, "
             f"geo_acc_mean {swap['original']['geo_acc_mean']:.2f} with the original instruction, "
             f"{swap['swapped']['geo_acc_mean']:.2f} with the swapped one (against its new target)"
         )

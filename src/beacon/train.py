@@ -132,7 +132,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
             print(f"{stage}: resuming from {last}")
         started = time.perf_counter()
         trainer.fit(module, train_dataloaders=data.train_dataloader(), ckpt_path=resume, weights_only=True)
-        trainer.save_checkpoint(last)  # the end of the stage (the periodic ones may have stopped short of it)
+        trainer.save_checkpoint(last, weights_only=False)  # the full state at the end of the stage
         loss = trainer.callback_metrics.get(f"{stage}/loss")
         trained.append(
             {

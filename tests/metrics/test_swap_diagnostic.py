@@ -44,7 +44,26 @@ def test_follows_swap_separates_reading_from_ignoring(tiny_dataset, tmp_path, ig
     swap = metrics["swap"]
     expected = sum(1 for i in range(len(dataset)) if dataset[i]["counterfactual"])
     assert swap["count"] == expected > 0
-    assert swap["follows_swap"] == follows
+    assert swap["follows_swap"] == follows and swap["moved"] == follows
     assert swap["original"]["euc_acc_mean"] == 100.0
     assert (swap["swapped"]["euc_acc_mean"] == 100.0) == (not ignore_words)
     assert "counterfactual swap" in (tmp_path / "eval" / "table.md").read_text()
+
+
+def test_reusing_the_views_bev_features_changes_nothing(tiny_dataset) -> None:
+    from omegaconf import OmegaConf
+
+    from beacon.config import compose
+    from beacon.data.datamodule import collate
+    from beacon.lit.stages import Stage2Module
+
+    cfg = compose(["experiment=smoke"])
+    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
+    model = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2)).model.eval()
+    dataset = open_split(tiny_dataset, "val")
+    batch = collate([dataset[i] for i in range(4)])
+    batch["instruction"] = ["go behind the red sofa"] * 4
+    with torch.no_grad():
+        fresh = model(batch)
+        reused = model(batch, bev=fresh.bev)
+    assert fresh.bev is not None and torch.allclose(reused.head.logits, fresh.head.logits)

@@ -43,6 +43,7 @@ def instantiate_with(node: DictConfig | dict, context: dict[str, Any]) -> Any:
 class ModelOutput:
     vlm: VLMOutput
     head: HeadOutput | None
+    bev: torch.Tensor | None = None  # F_BEV (B, C, G, G): depends on the views only, reusable for other instructions
 
 
 class BeaconModel(nn.Module):
@@ -63,12 +64,12 @@ class BeaconModel(nn.Module):
         self.loss = loss
         self.names = names or {}
 
-    def forward(self, batch: dict) -> ModelOutput:
+    def forward(self, batch: dict, bev: torch.Tensor | None = None) -> ModelOutput:
+        """``bev``: F_BEV already computed for these views (another instruction about the same observation)."""
         vlm = self.vlm(batch)
-        bev = None
-        if self.bev_encoder is not None:
+        if bev is None and self.bev_encoder is not None:
             bev = self.bev_encoder(batch["rgb"], batch["depth"], batch["intrinsics"], batch["cam_to_agent"])
-        return ModelOutput(vlm, self.head(vlm.nav, vlm.hidden, vlm.hidden_mask, bev))
+        return ModelOutput(vlm, self.head(vlm.nav, vlm.hidden, vlm.hidden_mask, bev), bev)
 
     def predict_xy(self, output: ModelOutput) -> torch.Tensor:
         """(B, 2) agent-frame navigation targets in metres."""
