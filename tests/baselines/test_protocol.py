@@ -166,3 +166,24 @@ def test_exported_prompts_and_all_view_answers_round_trip(val, tmp_path) -> None
     pred, extra = predictions("jsonl", samples, grid, [], {"path": str(answers)})
     direct, _, _ = points_to_xy(oracle, samples, grid)
     assert np.allclose(pred, direct, atol=1e-3) and extra["baseline"]["unparsable"] == 0
+
+
+def test_a_python_predictor_sees_only_what_its_mode_allows(val) -> None:
+    from beacon.baselines.image_space import ImagePointPredictor, run_predictor
+
+    _, samples, grid = val
+    seen = []
+
+    def centre_of_first_view(views, instruction):
+        seen.append([k for k, _ in views])
+        return [ImagePoint(views[0][0], 0.5, 0.9), ImagePoint(9, 0.5, 0.5)]  # the second names no shown view
+
+    assert isinstance(centre_of_first_view, ImagePointPredictor)
+    oracle = run_predictor(centre_of_first_view, samples[:4], "oracle_view")
+    assert seen == [[oracle_view(s["target_xy"], s["cam_to_agent"])] for s in samples[:4]]
+    assert all(len(points) == 1 for points in oracle), "a point in a view it was not shown is discarded"
+    seen.clear()
+    run_predictor(centre_of_first_view, samples[:2], "all_views")
+    assert seen == [[0, 1, 2, 3], [0, 1, 2, 3]]
+    first, _, missing = points_to_xy(oracle, samples[:4], grid)
+    assert first.shape == (4, 2) and missing == 0  # the bottom-centre pixel sees the floor near the robot

@@ -63,6 +63,17 @@ def visible_views(sample: dict, mode: str) -> list[int]:
     return list(range(len(sample["rgb"])))
 
 
+def run_predictor(predictor: ImagePointPredictor, samples: Sequence[dict], mode: str) -> list[list[ImagePoint]]:
+    """Ask ``predictor`` about every sample, showing it only the views ``mode`` allows; candidates naming a view
+    it was not shown are discarded."""
+    candidates = []
+    for sample in samples:
+        views = visible_views(sample, mode)
+        points = predictor([(k, sample["rgb"][k]) for k in views], sample["instruction"])
+        candidates.append([p for p in points if p.view in views])
+    return candidates
+
+
 def floor_point(point: ImagePoint, depth: np.ndarray, intrinsics: np.ndarray, cam_to_agent: np.ndarray):
     """Agent-frame (x, y) under the pixel of ``point``, or None when the view index is wrong or its depth invalid."""
     views, height, width = depth.shape
