@@ -93,25 +93,54 @@ def collect(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
     return dict(rows)
 
 
+def _spread(values: list[float]) -> dict[str, Any]:
+    """{mean, ci95 (t-based 95% interval over seeds, None for one seed), seeds}."""
+    array = np.array(values, dtype=np.float64)
+    mean = float(array.mean())
+    ci = None
+    if len(array) > 1:
+        half = float(stats.t.ppf(0.975, len(array) - 1) * array.std(ddof=1) / math.sqrt(len(array)))
+        ci = [mean - half, mean + half]
+    return {"mean": mean, "ci95": ci, "seeds": len(array)}
+
+
+DIAGNOSTICS = {
+    "follows_swap": ("swap", "follows_swap"),
+    "moved": ("swap", "moved"),
+    "swapped_geo_acc_mean": ("swap", "swapped", "geo_acc_mean"),
+    "landmark_geo_acc_mean": ("by_family", "landmark", "geo_acc_mean"),
+    "ego_geo_acc_mean": ("by_family", "ego", "geo_acc_mean"),
+    "layout_geo_acc_mean": ("by_family", "layout", "geo_acc_mean"),
+}
+
+
+def _lookup(job: dict[str, Any], path: tuple[str, ...]) -> float | None:
+    value: Any = job
+    for key in path:
+        if not isinstance(value, dict) or key not in value:
+            return None
+        value = value[key]
+    return float(value)
+
+
 def aggregate(jobs: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
-    """subset -> metric -> {mean, ci95 (or None), seeds}."""
+    """subset -> metric -> {mean, ci95 (or None), seeds}; ``diagnostics`` holds the grounding diagnostics
+    (counterfactual swap, per-family GeoAcc) that every seed reports."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for subset in SUBSETS:
-        out[subset] = {}
         keys = [k for k in jobs[0][subset] if k != "count"]
-        for key in keys:
-            values = np.array([job[subset][key] for job in jobs], dtype=np.float64)
-            mean = float(values.mean())
-            ci = None
-            if len(values) > 1:
-                half = float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values)))
-                ci = [mean - half, mean + half]
-            out[subset][key] = {"mean": mean, "ci95": ci, "seeds": len(values)}
+        out[subset] = {key: _spread([job[subset][key] for job in jobs]) for key in keys}
         out[subset]["count"] = {
             "mean": float(np.mean([job[subset]["count"] for job in jobs])),
             "ci95": None,
             "seeds": len(jobs),
         }
+    diagnostics = {}
+    for name, path in DIAGNOSTICS.items():
+        values = [_lookup(job, path) for job in jobs]
+        if all(v is not None for v in values):
+            diagnostics[name] = _spread(values)
+    out["diagnostics"] = diagnostics
     return out
 
 
@@ -143,6 +172,22 @@ def markdown(results: dict[str, Any]) -> str:
                 _cell(ours.get(s, {}).get(c), PAPER.get(row, {}).get(s, {}).get(c)) for s in SUBSETS for c in COLUMNS
             ]
             lines.append(f"| {row} | {seeds} | " + " | ".join(cells) + " |")
+        lines.append("")
+    diagnosed = [row for row in results if results[row].get("diagnostics")]
+    if diagnosed:
+        names = list(DIAGNOSTICS)
+        lines += [
+            "## Does it read the instruction?",
+            "",
+            "Counterfactual swap (landmark samples asked about another object; [metrics](docs/metrics.md)) and "
+            "GeoAcc per instruction family.",
+            "",
+            "| row | " + " | ".join(names) + " |",
+            "|---|" + "---:|" * len(names),
+        ]
+        for row in diagnosed:
+            cells = [_cell(results[row]["diagnostics"].get(name), None) for name in names]
+            lines.append(f"| {row} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 
@@ -183,7 +228,7 @@ def report(sweep_dir: str | Path, out_dir: str | Path | None = None) -> dict[str
         writer = csv.writer(handle)
         writer.writerow(["row", "subset", "metric", "mean", "ci95_low", "ci95_high", "seeds", "paper"])
         for row, result in results.items():
-            for subset in SUBSETS:
+            for subset in (*SUBSETS, "diagnostics"):
                 for metric, entry in result[subset].items():
                     low, high = entry["ci95"] if entry["ci95"] else ("", "")
                     paper = (PAPER.get(row) or {}).get(subset, {}).get(metric, "")

@@ -31,8 +31,12 @@ def test_sweep_resume_and_report(tmp_path) -> None:
     assert results["no_gate"]["paper"]["val"]["geo_acc_mean"] == 56.96
     markdown = (sweep / "results.md").read_text()
     assert "Table III" in markdown and "(56.96)" in markdown and "Other rows" in markdown
+    # the grounding diagnostics travel from each job's metrics.json into the report
+    assert results["no_gate"]["diagnostics"]["follows_swap"]["mean"] == pytest.approx(mine["swap"]["follows_swap"])
+    assert "Does it read the instruction?" in markdown
     rows = list(csv.DictReader((sweep / "results.csv").read_text().splitlines()))
     assert {r["row"] for r in rows} == {"smoke", "no_gate"} and (sweep / "results.tex").is_file()
+    assert any(r["subset"] == "diagnostics" and r["metric"] == "follows_swap" for r in rows)
 
 
 def test_confidence_interval_over_seeds() -> None:
