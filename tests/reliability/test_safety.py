@@ -112,3 +112,18 @@ def test_data_built_for_another_setup_is_refused_before_training(tmp_path) -> No
     other = compose([f"data.root={root}", "data.image_size=96", "data.grid.cell_m=0.1"]).data
     with pytest.raises(DatasetError, match=r"image_size: dataset 112, config 96; grid.cell_m: dataset 0.2, config 0.1"):
         data.check_matches(other)
+
+
+def test_data_from_an_older_generator_is_flagged(tmp_path, monkeypatch) -> None:
+    import json
+
+    from beacon.config import compose
+    from beacon.data.datamodule import BeaconDataModule
+    from tests.data.conftest import build_tiny
+
+    root = build_tiny(tmp_path / "data")
+    manifest = json.loads((root / "manifest.json").read_text())
+    manifest["generator_version"] = "procedural-1"
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.warns(UserWarning, match="generator procedural-1, this code makes procedural-"):
+        BeaconDataModule(str(root)).check_matches(compose([f"data.root={root}"]).data)

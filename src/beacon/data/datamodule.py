@@ -13,6 +13,7 @@ depth values :func:`beacon.data.validate.check_batch` zeroed); ``input_ids`` /
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -107,8 +108,19 @@ class BeaconDataModule(L.LightningDataModule):
 
     def check_matches(self, data_config: Any) -> None:
         """Refuse a dataset built with other views, image size or grid than ``data_config`` (what the model is
-        configured for), naming each difference — before any training starts."""
-        built = read_manifest(self.root)["config"]
+        configured for), naming each difference — before any training starts; warn when an older generator
+        version made it."""
+        manifest = read_manifest(self.root)
+        built = manifest["config"]
+        from beacon.data.build import GENERATOR_VERSION
+
+        if manifest.get("generator_version") != GENERATOR_VERSION:
+            warnings.warn(
+                f"the dataset at {self.root} was made by generator {manifest.get('generator_version')}, this code "
+                f"makes {GENERATOR_VERSION}: results are not comparable with fresh builds; rebuild it with "
+                "`python -m beacon.data.build data.overwrite=true`",
+                stacklevel=2,
+            )
         wanted = {
             "num_views": int(data_config.num_views),
             "image_size": int(data_config.image_size),
