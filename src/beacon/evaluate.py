@@ -23,6 +23,7 @@ from torch.utils.data import DataLoader, Subset
 
 from beacon.data.datamodule import collate
 from beacon.data.store import MANIFEST, SplitDataset
+from beacon.distributed import rank_and_world
 from beacon.geometry import BEVGrid
 from beacon.metrics.navigation import PROTOCOL_VERSION, per_sample, summarise
 
@@ -55,11 +56,8 @@ def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = No
     }
 
 
-def _world() -> tuple[int, int]:
-    """(rank, world size) of the torch.distributed group, (0, 1) without one."""
-    if torch.distributed.is_available() and torch.distributed.is_initialized():
-        return torch.distributed.get_rank(), torch.distributed.get_world_size()
-    return 0, 1
+_TENSORS = ("pred", "target", "traversable", "occluded", "index", "swap_pred", "swap_target")
+_LISTS = ("sample_id", "family", "relation")
 
 
 @torch.no_grad()
@@ -70,7 +68,7 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
     every rank, so all ranks return the whole split in its order — the same result as one process.
     """
     model.eval()
-    rank, world = _world()
+    rank, world = rank_and_world()
     shard = Subset(dataset, range(rank, len(dataset), world))
     loader = DataLoader(shard, batch_size=batch_size, shuffle=False, collate_fn=collate)
     columns: dict[str, list] = {key: [] for key in (*_TENSORS, *_LISTS)}
@@ -99,9 +97,6 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
     return {
         key: value[order] if key in _TENSORS else [value[i] for i in order.tolist()] for key, value in merged.items()
     }
-
-
-_TENSORS = ("pred", "target", "traversable", "occluded", "index", "swap_pred", "swap_target")
 
 
 def _swapped(model, batch: dict, bev: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
@@ -154,7 +149,9 @@ def swap_diagnostic(result: dict[str, Any], grid: BEVGrid) -> dict[str, Any]:
     }
 
 
-_LISTS = ("sample_id", "family", "relation")
+def split_summaries(hits: dict[str, np.ndarray], occluded: np.ndarray) -> dict[str, dict[str, float]]:
+    """``val`` (every sample) and ``val_occluded`` (the occluded-target subset) metric blocks of per-sample hits."""
+    return {"val": summarise(hits), "val_occluded": summarise({k: v[occluded] for k, v in hits.items()})}
 
 
 def _breakdown(hits: dict[str, np.ndarray], labels: list[str]) -> dict[str, dict[str, float]]:
@@ -194,14 +191,13 @@ def evaluate(
         logits = model(collate([sample])).head.logits
         return torch.sigmoid(logits[0]).numpy() if logits is not None else None
 
-    return write_evaluation(result, dataset, out_dir, provenance_info, heatmap, write=_world()[0] == 0)
+    return write_evaluation(result, dataset, out_dir, provenance_info, heatmap, write=rank_and_world()[0] == 0)
 
 
-def points_result(dataset: SplitDataset, pred_xy: np.ndarray) -> dict[str, Any]:
-    """The :func:`predict`-style result of given predicted points (N, 2) for every sample of ``dataset``."""
-    if len(pred_xy) != len(dataset):
-        raise ValueError(f"{len(pred_xy)} predictions for {len(dataset)} samples")
-    samples = [dataset[i] for i in range(len(dataset))]
+def points_result(samples: list[dict], pred_xy: np.ndarray) -> dict[str, Any]:
+    """The :func:`predict`-style result of given predicted points (N, 2) for ``samples`` (a whole split, in order)."""
+    if len(pred_xy) != len(samples):
+        raise ValueError(f"{len(pred_xy)} predictions for {len(samples)} samples")
     return {
         "pred": torch.as_tensor(np.asarray(pred_xy), dtype=torch.float32),
         "target": torch.from_numpy(np.stack([s["target_xy"] for s in samples])),
@@ -228,8 +224,7 @@ def write_evaluation(
     hits = per_sample(result["pred"], result["target"], result["traversable"], grid)
     occluded = result["occluded"].numpy()
     metrics = {
-        "val": summarise(hits),
-        "val_occluded": summarise({k: v[occluded] for k, v in hits.items()}),
+        **split_summaries(hits, occluded),
         "by_family": _breakdown(hits, result["family"]),
         "by_relation": _breakdown(hits, result["relation"]),
         **({"swap": swap_diagnostic(result, grid)} if "swap_pred" in result else {}),

@@ -22,7 +22,7 @@ def test_each_epoch_is_a_permutation_fixed_by_seed_and_epoch() -> None:
 def test_ranks_split_an_epoch_evenly_and_cover_it() -> None:
     shares = []
     for rank in range(3):
-        with mock.patch("beacon.data.sampler._rank_world", return_value=(rank, 3)):
+        with mock.patch("beacon.data.sampler.rank_and_world", return_value=(rank, 3)):
             sampler = ResumableShuffle(10, seed=0)
             assert len(sampler) == 4
             shares.append(list(sampler))

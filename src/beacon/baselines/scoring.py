@@ -25,8 +25,9 @@ import torch
 from beacon.baselines.answer_parser import parse_answer
 from beacon.baselines.image_space import MISS_XY, ImagePoint, points_to_xy
 from beacon.baselines.reference import median_train_distance, random_traversable, straight_ahead, visible_floor_oracle
+from beacon.evaluate import split_summaries
 from beacon.geometry import BEVGrid
-from beacon.metrics.navigation import per_sample, summarise
+from beacon.metrics.navigation import per_sample
 
 _VIEW_PREFIX = re.compile(r"\s*(?:image\s*)?(\d)\s*:")  # "2: [(0.4, 0.6)]" in all-views answers
 REFERENCE = ("straight_ahead", "visible_floor_oracle", "random_traversable")
@@ -40,8 +41,7 @@ def _summaries(pred: np.ndarray, samples: list[dict], grid: BEVGrid) -> dict[str
         torch.from_numpy(np.stack([s["traversable"] for s in samples])),
         grid,
     )
-    occluded = np.array([s["occluded"] for s in samples])
-    return {"val": summarise(hits), "val_occluded": summarise({k: v[occluded] for k, v in hits.items()})}
+    return split_summaries(hits, np.array([s["occluded"] for s in samples]))
 
 
 def read_jsonl(path: str | Path) -> tuple[dict[str, dict], int]:

@@ -52,6 +52,16 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
     return batch
 
 
+def _setup(config: Any) -> dict[str, float]:
+    """What a model is built for, from a ``data`` config or a manifest's config: views, image size, grid."""
+    return {
+        "num_views": int(config["num_views"]),
+        "image_size": int(config["image_size"]),
+        "grid.extent_m": float(config["grid"]["extent_m"]),
+        "grid.cell_m": float(config["grid"]["cell_m"]),
+    }
+
+
 def _wait_for(manifest: Path, timeout_s: float = 3600.0, poll_s: float = 5.0) -> None:
     """Block until rank 0 has written ``manifest`` (the build's last, atomic step), or fail after ``timeout_s``."""
     print(f"beacon: rank {rank_zero_only.rank} waiting for rank 0 to build {manifest.parent}")
@@ -121,18 +131,7 @@ class BeaconDataModule(L.LightningDataModule):
                 "`python -m beacon.data.build data.overwrite=true`",
                 stacklevel=2,
             )
-        wanted = {
-            "num_views": int(data_config.num_views),
-            "image_size": int(data_config.image_size),
-            "grid.extent_m": float(data_config.grid.extent_m),
-            "grid.cell_m": float(data_config.grid.cell_m),
-        }
-        found = {
-            "num_views": int(built["num_views"]),
-            "image_size": int(built["image_size"]),
-            "grid.extent_m": float(built["grid"]["extent_m"]),
-            "grid.cell_m": float(built["grid"]["cell_m"]),
-        }
+        wanted, found = _setup(data_config), _setup(built)
         differences = [
             f"{key}: dataset {found[key]}, config {wanted[key]}" for key in wanted if found[key] != wanted[key]
         ]

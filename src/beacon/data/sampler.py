@@ -13,14 +13,9 @@ import math
 from collections.abc import Iterator
 
 import numpy as np
-import torch
 from torch.utils.data import Sampler
 
-
-def _rank_world() -> tuple[int, int]:
-    if torch.distributed.is_available() and torch.distributed.is_initialized():
-        return torch.distributed.get_rank(), torch.distributed.get_world_size()
-    return 0, 1
+from beacon.distributed import rank_and_world
 
 
 class ResumableShuffle(Sampler[int]):
@@ -45,13 +40,13 @@ class ResumableShuffle(Sampler[int]):
 
     def order(self, epoch: int) -> np.ndarray:
         """This rank's indices of ``epoch``, from the start."""
-        rank, world = _rank_world()
+        rank, world = rank_and_world()
         permutation = np.random.default_rng([self.seed, epoch]).permutation(self.size)
         padded = np.resize(permutation, math.ceil(self.size / world) * world)
         return padded[rank::world]
 
     def __len__(self) -> int:
-        return math.ceil(self.size / _rank_world()[1])
+        return math.ceil(self.size / rank_and_world()[1])
 
     def __iter__(self) -> Iterator[int]:
         start, self._start = self._start, 0
