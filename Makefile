@@ -30,8 +30,15 @@ format: setup
 	$(VENV)/bin/ruff format src tests experiments
 	$(VENV)/bin/ruff check --fix src tests experiments
 
+# Every CPU benchmark, each replacing its own section of docs/benchmarks.md (experiments/benchmarks/gpu.sh needs CUDA).
 bench: setup
 	$(PY) experiments/benchmarks/bev_pool.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/renderer.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/geodesic.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/loader.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/train_step.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/predictor.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/scaling.py --write docs/benchmarks.md
 
 # The main job on the embedded default: builds the dataset if missing, trains both stages, evaluates, prints the table.
 demo: setup

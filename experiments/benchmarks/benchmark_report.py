@@ -1,4 +1,5 @@
-"""Shared by the benchmark scripts: describe the machine, and replace one script's section of a markdown file."""
+"""Shared by the benchmark scripts: describe the machine, time a call, and replace one script's section of a markdown
+file."""
 
 from __future__ import annotations
 
@@ -7,9 +8,22 @@ import importlib.metadata
 import os
 import platform
 import re
+import statistics
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def compose(overrides: list[str]):
+    """The config for ``overrides`` with paths resolved against the repository root, wherever the script is started
+    from (so ``data/`` is the repository's dataset, never a new one beside the script)."""
+    from beacon.config import compose as compose_config
+
+    return compose_config([f"paths.root_dir={REPO_ROOT}", *overrides])
 
 
 def machine_description() -> str:
@@ -39,3 +53,14 @@ def write_section(path: str | Path, name: str, body: str) -> None:
     pattern = re.compile(re.escape(start) + r".*?" + re.escape(end), re.DOTALL)
     text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
     path.write_text(text)
+
+
+def median_seconds(fn: Callable[[], object], repeats: int) -> float:
+    """Median wall time of ``repeats`` calls of ``fn`` after one warm-up call."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)

@@ -15,11 +15,9 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
-from collections.abc import Callable
 
 import torch
-from benchmark_report import machine_description, write_section
+from benchmark_report import machine_description, median_seconds, write_section
 
 from beacon.geometry import BEVGrid, bev_pool, torch_scatter_available
 
@@ -39,16 +37,6 @@ def cumsum_trick_pool(features: torch.Tensor, xy: torch.Tensor, grid: BEVGrid) -
     out = features.new_zeros(grid.size * grid.size, features.shape[1])
     out[ranks] = features
     return out.view(1, grid.size, grid.size, -1).permute(0, 3, 1, 2)
-
-
-def median_seconds(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def run(points: list[int], channels: list[int], repeats: int) -> tuple[list[dict], float]:

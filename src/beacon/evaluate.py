@@ -2,8 +2,9 @@
 pictures, written into a run folder. Used at the end of ``beacon.train`` and by ``beacon.eval``.
 
 Writes ``metrics.json`` (``{"val": {...}, "val_occluded": {...}, "by_family": {...}, "by_relation": {...},
-"swap": {...}, "provenance": {...}}``: metrics in percent plus the sample count, broken down per instruction
-family and relation, and the counterfactual-swap test of whether the model reads the reference),
+"swap": {...}, "corrupted": {...}, "chance": {...}, "provenance": {...}}``: metrics in percent plus the sample
+count, broken down per instruction family and relation; the counterfactual-swap and corrupted-reference tests of
+whether the model reads the reference; the chance levels of the split (docs/metrics.md)),
 ``eval/predictions.jsonl`` (``sample_id``, ``pred_xy``, ``target_xy``, ``occluded``), ``eval/table.md`` and
 ``eval/viz/{best,median,worst}.png``.
 """
@@ -21,10 +22,12 @@ import torch
 from rich.progress import track
 from torch.utils.data import DataLoader, Subset
 
+from beacon.baselines.reference import median_train_distance
 from beacon.data.datamodule import collate
-from beacon.data.store import MANIFEST, SplitDataset
+from beacon.data.store import MANIFEST, SplitDataset, read_manifest
 from beacon.distributed import rank_and_world
 from beacon.geometry import BEVGrid
+from beacon.metrics.chance import chance_levels
 from beacon.metrics.navigation import PROTOCOL_VERSION, per_sample, summarise
 
 TABLE_KEYS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
@@ -56,8 +59,8 @@ def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = No
     }
 
 
-_TENSORS = ("pred", "target", "traversable", "occluded", "index", "swap_pred", "swap_target")
-_LISTS = ("sample_id", "family", "relation")
+_TENSORS = ("pred", "target", "traversable", "occluded", "index", "swap_pred", "swap_target", "corrupted_pred")
+_LISTS = ("sample_id", "family", "relation", "alternatives")
 
 
 @torch.no_grad()
@@ -77,9 +80,10 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
         output = model(batch)
         columns["pred"].append(model.predict_xy(output).float())
         columns["target"].append(batch["target_xy"])
-        swap_pred, swap_target = _swapped(model, batch, getattr(output, "bev", None))
-        columns["swap_pred"].append(swap_pred)
-        columns["swap_target"].append(swap_target)
+        bev = getattr(output, "bev", None)
+        columns["swap_pred"].append(_reasked(model, batch, bev, "counterfactual"))
+        columns["swap_target"].append(_probe_targets(batch["counterfactual"]))
+        columns["corrupted_pred"].append(_reasked(model, batch, bev, "corrupted"))
         for key in ("traversable", "occluded", "index"):
             columns[key].append(batch[key])
         for key in _LISTS:
@@ -99,22 +103,25 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
     }
 
 
-def _swapped(model, batch: dict, bev: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
-    """Predictions (B, 2) under each sample's counterfactual instruction (the same views, another object) and the
-    counterfactual targets; NaN rows for samples without one. ``bev``: the batch's F_BEV, reused (it does not
-    depend on the instruction)."""
-    size = len(batch["instruction"])
-    pred = torch.full((size, 2), float("nan"))
-    target = torch.full((size, 2), float("nan"))
-    rows = [k for k, c in enumerate(batch["counterfactual"]) if c]
+def _reasked(model, batch: dict, bev: torch.Tensor | None, probe: str) -> torch.Tensor:
+    """Predictions (B, 2) with each sample's instruction replaced by ``batch[probe][k]["instruction"]`` (the same
+    views: ``counterfactual`` asks about another object, ``corrupted`` names an absent one); NaN rows for samples
+    without that probe. ``bev``: the batch's F_BEV, reused (it does not depend on the instruction)."""
+    probes = batch.get(probe) or [None] * len(batch["instruction"])
+    pred = torch.full((len(probes), 2), float("nan"))
+    rows = [k for k, c in enumerate(probes) if c]
     if rows:
         index = torch.tensor(rows)
         sub = {key: _take(value, rows, index) for key, value in batch.items()}
-        sub["instruction"] = [batch["counterfactual"][k]["instruction"] for k in rows]
+        sub["instruction"] = [probes[k]["instruction"] for k in rows]
         output = model(sub, bev=bev[index]) if bev is not None else model(sub)
         pred[index] = model.predict_xy(output).float().cpu()
-        target[index] = torch.tensor([batch["counterfactual"][k]["target_xy"] for k in rows], dtype=torch.float32)
-    return pred, target
+    return pred
+
+
+def _probe_targets(probes: list[dict | None]) -> torch.Tensor:
+    """(B, 2) the probes' own targets (NaN rows where a sample has none)."""
+    return torch.tensor([p["target_xy"] if p else [float("nan")] * 2 for p in probes], dtype=torch.float32)
 
 
 def _take(value, rows: list[int], index: torch.Tensor):
@@ -149,6 +156,37 @@ def swap_diagnostic(result: dict[str, Any], grid: BEVGrid) -> dict[str, Any]:
     }
 
 
+def corrupted_diagnostic(result: dict[str, Any], grid: BEVGrid) -> dict[str, Any]:
+    """The corrupted-reference test over the samples that have one (landmark references): the metrics with the
+    original instruction and with its referring words replaced by a colour and category absent from the scene,
+    both against the original target; ``drop`` is the fall in geo_acc_mean (points; a model that reads the
+    reference loses its target, one that ignores it does not), ``moved`` the percentage of predictions that moved
+    at least one cell."""
+    rows = torch.isfinite(result["corrupted_pred"][:, 0])
+    count = int(rows.sum())
+    if count == 0:
+        return {"count": 0}
+    target, traversable = result["target"][rows], result["traversable"][rows]
+    original = summarise(per_sample(result["pred"][rows], target, traversable, grid))
+    corrupted = summarise(per_sample(result["corrupted_pred"][rows], target, traversable, grid))
+    moved = torch.linalg.vector_norm(result["corrupted_pred"][rows] - result["pred"][rows], dim=1) >= grid.cell_m - 1e-6
+    return {
+        "count": count,
+        "drop": original["geo_acc_mean"] - corrupted["geo_acc_mean"],
+        "moved": float(100.0 * moved.float().mean()),
+        "original": original,
+        "corrupted": corrupted,
+    }
+
+
+def straight_distance_m(dataset: SplitDataset) -> float:
+    """The straight-ahead chance level's distance: the train split's median target distance (from the manifest;
+    the evaluated split's own when the dataset has no train split)."""
+    splits = read_manifest(dataset.root)["splits"]
+    records = [r for o in splits.get("train", dataset.info)["observations"] for r in o["summary"]]
+    return median_train_distance(records or dataset.records())
+
+
 def split_summaries(hits: dict[str, np.ndarray], occluded: np.ndarray) -> dict[str, dict[str, float]]:
     """``val`` (every sample) and ``val_occluded`` (the occluded-target subset) metric blocks of per-sample hits."""
     return {"val": summarise(hits), "val_occluded": summarise({k: v[occluded] for k, v in hits.items()})}
@@ -173,6 +211,19 @@ def table(metrics: dict[str, dict]) -> str:
             f"moved {swap['moved']:.1f}%, "
             f"geo_acc_mean {swap['original']['geo_acc_mean']:.2f} with the original instruction, "
             f"{swap['swapped']['geo_acc_mean']:.2f} with the swapped one (against its new target)"
+        )
+    corrupted = metrics.get("corrupted", {})
+    if corrupted.get("count"):
+        lines.append(
+            f"corrupted reference ({corrupted['count']} landmark samples, an absent colour and category): "
+            f"geo_acc_mean {corrupted['original']['geo_acc_mean']:.2f} -> {corrupted['corrupted']['geo_acc_mean']:.2f} "
+            f"(drop {corrupted['drop']:.1f} points), moved {corrupted['moved']:.1f}%"
+        )
+    chance = metrics.get("chance", {})
+    if chance:
+        lines.append(
+            "chance levels (geo_acc_mean): "
+            + ", ".join(f"{name} {block['geo_acc_mean']:.2f} (n={block['count']})" for name, block in chance.items())
         )
     return "\n".join(lines)
 
@@ -204,7 +255,7 @@ def points_result(samples: list[dict], pred_xy: np.ndarray) -> dict[str, Any]:
         "traversable": torch.from_numpy(np.stack([s["traversable"] for s in samples])),
         "occluded": torch.tensor([s["occluded"] for s in samples]),
         "index": torch.arange(len(samples)),
-        **{key: [s[key] for s in samples] for key in _LISTS},
+        **{key: [s.get(key) for s in samples] for key in _LISTS},
     }
 
 
@@ -228,6 +279,8 @@ def write_evaluation(
         "by_family": _breakdown(hits, result["family"]),
         "by_relation": _breakdown(hits, result["relation"]),
         **({"swap": swap_diagnostic(result, grid)} if "swap_pred" in result else {}),
+        **({"corrupted": corrupted_diagnostic(result, grid)} if "corrupted_pred" in result else {}),
+        "chance": chance_levels(result, grid, straight_distance_m(dataset)),
         **(extra or {}),
         "provenance": provenance_info,
     }

@@ -108,9 +108,13 @@ DIAGNOSTICS = {
     "follows_swap": ("swap", "follows_swap"),
     "moved": ("swap", "moved"),
     "swapped_geo_acc_mean": ("swap", "swapped", "geo_acc_mean"),
+    "corrupted_drop": ("corrupted", "drop"),
     "landmark_geo_acc_mean": ("by_family", "landmark", "geo_acc_mean"),
     "ego_geo_acc_mean": ("by_family", "ego", "geo_acc_mean"),
     "layout_geo_acc_mean": ("by_family", "layout", "geo_acc_mean"),
+    "chance_random_object": ("chance", "random_object", "geo_acc_mean"),
+    "chance_random_traversable": ("chance", "random_traversable", "geo_acc_mean"),
+    "chance_straight_ahead": ("chance", "straight_ahead", "geo_acc_mean"),
 }
 
 
@@ -125,7 +129,7 @@ def _lookup(job: dict[str, Any], path: tuple[str, ...]) -> float | None:
 
 def aggregate(jobs: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
     """subset -> metric -> {mean, ci95 (or None), seeds}; ``diagnostics`` holds the grounding diagnostics
-    (counterfactual swap, per-family GeoAcc) that every seed reports."""
+    (counterfactual swap, corrupted reference, per-family GeoAcc, chance levels) that every seed reports."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for subset in SUBSETS:
         keys = [k for k in jobs[0][subset] if k != "count"]
@@ -179,8 +183,10 @@ def markdown(results: dict[str, Any]) -> str:
         lines += [
             "## Does it read the instruction?",
             "",
-            "Counterfactual swap (landmark samples asked about another object; [metrics](docs/metrics.md)) and "
-            "GeoAcc per instruction family.",
+            "Counterfactual swap (landmark samples asked about another object), corrupted reference (the referring "
+            "words replaced by an absent colour and category: the drop in GeoAcc), GeoAcc per instruction family, "
+            "and the split's chance levels (a random object with the right relation — compare with landmark —, a "
+            "random traversable cell, straight ahead); [metrics](docs/metrics.md).",
             "",
             "| row | " + " | ".join(names) + " |",
             "|---|" + "---:|" * len(names),

@@ -1,5 +1,5 @@
-"""The counterfactual-swap diagnostic against two hand-made models: one that reads the instruction (it follows
-every swap) and one that ignores it (it follows none)."""
+"""The counterfactual-swap and corrupted-reference diagnostics against two hand-made models: one that reads the
+instruction (it follows every swap, and is lost when the reference names nothing) and one that ignores it."""
 
 from __future__ import annotations
 
@@ -30,7 +30,13 @@ class _Oracle(torch.nn.Module):
 
     def forward(self, batch):
         pairs = zip(batch["sample_id"], batch["instruction"], strict=True)
-        xy = [self.targets[sample_id if self.ignore_words else (sample_id, text)] for sample_id, text in pairs]
+        # Asked about an object that is not there, the reading model turns round (behind the agent: ≥ 3.6 m off).
+        xy = [
+            self.targets[sample_id]
+            if self.ignore_words
+            else self.targets.get((sample_id, text), -self.targets[sample_id])
+            for sample_id, text in pairs
+        ]
         return SimpleNamespace(xy=torch.tensor([list(map(float, p)) for p in xy]), head=SimpleNamespace(logits=None))
 
     def predict_xy(self, output):
@@ -47,7 +53,14 @@ def test_follows_swap_separates_reading_from_ignoring(tiny_dataset, tmp_path, ig
     assert swap["follows_swap"] == follows and swap["moved"] == follows
     assert swap["original"]["euc_acc_mean"] == 100.0
     assert (swap["swapped"]["euc_acc_mean"] == 100.0) == (not ignore_words)
-    assert "counterfactual swap" in (tmp_path / "eval" / "table.md").read_text()
+    corrupted = metrics["corrupted"]
+    assert corrupted["count"] == expected
+    assert corrupted["original"]["euc_acc_mean"] == 100.0
+    assert corrupted["drop"] == (0.0 if ignore_words else corrupted["original"]["geo_acc_mean"])
+    assert corrupted["moved"] == follows
+    table = (tmp_path / "eval" / "table.md").read_text()
+    assert "counterfactual swap" in table and "corrupted reference" in table and "chance levels" in table
+    assert set(metrics["chance"]) == {"random_object", "random_traversable", "straight_ahead"}
 
 
 def test_reusing_the_views_bev_features_changes_nothing(tiny_dataset) -> None:

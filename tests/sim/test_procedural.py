@@ -112,6 +112,34 @@ def test_simulator_protocol_splits_and_episodes() -> None:
             assert len(episode.window) == 2
 
 
+def test_landmark_probes_name_an_absent_object_and_list_every_objects_target() -> None:
+    sim = ProceduralSimulator(scenes={"train": 4, "val": 1}, observations_per_scene={"train": 3, "val": 1})
+    landmarks = [
+        (sim.scene(e.scene_id), e)
+        for scene_id in sim.scene_ids("train")
+        for group in sim.episodes(scene_id)
+        for e in group
+        if e.meta["family"] == "landmark"
+    ]
+    assert landmarks
+    for scene, episode in landmarks:
+        corrupted = episode.meta["corrupted"]
+        names = {o.name for o in scene.objects}
+        words = {o.category for o in scene.objects} | {o.colour for o in scene.objects}
+        absent = corrupted["reference"].split(" and ")
+        assert len(absent) == len(episode.meta["referred"]) and not set(absent) & names
+        assert all(reference in corrupted["instruction"] for reference in absent)
+        assert not any(name in corrupted["instruction"] for name in names), "the corrupted words name nothing there"
+        # Only the referring words changed: the rest of the sentence is the original's, word for word.
+        kept = [w for w in episode.instruction.split() if w not in words]
+        replaced = {w for reference in absent for w in reference.split()}
+        assert [w for w in corrupted["instruction"].split() if w not in replaced] == kept
+        # A random-object guesser's choices include the true target (the referred object is referable).
+        alternatives = np.array(episode.meta["alternatives"])
+        assert alternatives.ndim == 2 and alternatives.shape[1] == 2
+        assert np.linalg.norm(alternatives - np.array(episode.target_xy), axis=1).min() < 1e-9
+
+
 def test_traversable_map_matches_clearance() -> None:
     sim = ProceduralSimulator(scenes={"train": 1, "val": 1})
     scene_id = sim.scene_ids("train")[0]

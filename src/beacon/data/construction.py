@@ -244,6 +244,9 @@ def construct_observation(
                 "target_xy": swapped.tolist(),
                 "stage1_answer": answer(swapped, config.d_range_m),
             }
+        alternatives = episode.meta.get("alternatives")
+        if alternatives is not None:
+            alternatives = start.world_to_agent(np.asarray(alternatives, dtype=np.float64).reshape(-1, 2)).tolist()
         records.append(
             {
                 "instruction": episode.instruction,
@@ -257,6 +260,8 @@ def construct_observation(
                 "template_id": episode.meta.get("template_id", ""),
                 "referred": episode.meta.get("referred", []),
                 "counterfactual": counterfactual,
+                "corrupted": episode.meta.get("corrupted"),
+                "alternatives": alternatives,
                 "index_in_observation": k,
             }
         )

@@ -7,7 +7,9 @@ from several processes are put back in order by it, and padding duplicates dropp
 depth values :func:`beacon.data.validate.check_batch` zeroed); ``input_ids`` /
 ``attention_mask`` from the tokeniser when one is given; lists of str ``instruction``, ``stage1_answer``,
 ``sample_id``, ``scene_id``, ``family``, ``relation``; ``counterfactual`` a list of dicts (``instruction``,
-``target_xy``, …: the same observation asked about another object) or None.
+``target_xy``, …: the same observation asked about another object) or None; ``corrupted`` a list of dicts
+(``instruction`` with the referring words replaced by an absent colour and category, ``reference``) or None;
+``alternatives`` a list of (K, 2) agent-frame targets the relation gives for each referable object, or None.
 """
 
 from __future__ import annotations
@@ -45,7 +47,8 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
         batch[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     for key in TEXT_KEYS:
         batch[key] = [s[key] for s in samples]
-    batch["counterfactual"] = [s.get("counterfactual") for s in samples]
+    for key in ("counterfactual", "corrupted", "alternatives"):
+        batch[key] = [s.get(key) for s in samples]
     batch = check_batch(batch)
     if tokenize is not None:
         batch.update(tokenize(batch["instruction"]))

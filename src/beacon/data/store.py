@@ -170,6 +170,8 @@ class SplitDataset(Sequence):
             "relation": record["relation"],
             "occlusion_cause": record["occlusion_cause"],
             "counterfactual": record["counterfactual"],
+            "corrupted": record.get("corrupted"),
+            "alternatives": record.get("alternatives"),
             "pedestrians_xy": np.asarray(item["meta"]["pedestrians_xy"], dtype=np.float32).reshape(-1, 2),
         }
 

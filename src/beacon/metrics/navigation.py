@@ -31,6 +31,22 @@ def _nearest_traversable(traversable: np.ndarray, cell: np.ndarray) -> np.ndarra
     return free[int(np.argmin(((free - cell) ** 2).sum(axis=1)))]
 
 
+def target_fields(target_xy: torch.Tensor, maps: np.ndarray, grid: BEVGrid) -> np.ndarray:
+    """(N, G, G) geodesic distance (m) from each target's cell (its nearest traversable cell when the target's own
+    cell is not traversable) on its map; target_xy (N, 2) metres, maps (N, G, G) bool."""
+    n = target_xy.shape[0]
+    if n == 0:
+        return np.zeros((0, grid.size, grid.size))
+    target_cell = np.clip(grid.xy_to_cell(target_xy.double()).numpy(), 0, grid.size - 1)
+    sources = np.stack(
+        [
+            target_cell[k] if maps[k][tuple(target_cell[k])] else _nearest_traversable(maps[k], target_cell[k])
+            for k in range(n)
+        ]
+    )
+    return geodesic_distance(maps, sources, grid.cell_m).numpy()
+
+
 def per_sample(
     pred_xy: torch.Tensor,
     target_xy: torch.Tensor,
@@ -45,18 +61,7 @@ def per_sample(
     n = pred.shape[0]
     pred_cell = grid.xy_to_cell(pred).numpy()
     inside = grid.cell_in_bounds(torch.from_numpy(pred_cell)).numpy()
-    target_cell = np.clip(grid.xy_to_cell(target).numpy(), 0, grid.size - 1)
-    sources = (
-        np.stack(
-            [
-                target_cell[k] if maps[k][tuple(target_cell[k])] else _nearest_traversable(maps[k], target_cell[k])
-                for k in range(n)
-            ]
-        )
-        if n
-        else np.zeros((0, 2), dtype=np.int64)
-    )
-    fields = geodesic_distance(maps, sources, grid.cell_m).numpy() if n else np.zeros((0, grid.size, grid.size))
+    fields = target_fields(target, maps, grid)
     clipped = np.clip(pred_cell, 0, grid.size - 1)
     on_free = inside & maps[np.arange(n), clipped[:, 0], clipped[:, 1]]
     geo = np.where(on_free, fields[np.arange(n), clipped[:, 0], clipped[:, 1]], np.inf)

@@ -4,7 +4,9 @@ Three families, each with several relations and surface templates:
 - ``landmark``: behind / in front of / left of / right of / next to / between / past an object ("the red sofa");
   referring expressions are unique among the objects in the local area (colour + category, or the category
   alone when that is unique). Every landmark instruction carries a counterfactual: the same relation about
-  another object of the same observation, with its own target.
+  another object of the same observation, with its own target; a corrupted copy whose referring words name a
+  colour and category found nowhere in the scene; and the targets the same relation gives for every referable
+  object of the local area (what guessing an object at random would score).
 - ``ego``: turn left / right / around, or go straight, and move N metres.
 - ``layout``: through the door on your left/right/ahead/behind, into the room ahead/on your left/..., down the
   hallway, to the nearest / far corner of this room.
@@ -15,11 +17,14 @@ within ``SNAP_M`` of where the relation puts it.
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import combinations
 
 import numpy as np
 
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
 from beacon.sim.procedural.scene import Scene, SceneObject
 
 SNAP_M = 0.45
@@ -79,6 +84,7 @@ class Candidate:
     template_id: str
     referred: list[int]
     counterfactual: dict | None = None
+    corrupted: dict | None = None
 
     @property
     def family(self) -> str:
@@ -100,6 +106,7 @@ class InstructionGenerator:
     ) -> None:
         self.scene, self.position, self.yaw, self.rng, self.snap = scene, position, yaw, rng, snap
         self.objects = local_objects
+        self._absent: list[str] | None = None
         self.forward = np.array([np.cos(yaw), np.sin(yaw)])
         self.left = np.array([-np.sin(yaw), np.cos(yaw)])
 
@@ -128,6 +135,29 @@ class InstructionGenerator:
         if sum(o.category == obj.category and o.colour == obj.colour for o in self.objects) == 1:
             return obj.name
         return None
+
+    def referable(self, obj: SceneObject) -> bool:
+        """Whether some referring expression (category alone, or colour + category) is unique for ``obj``."""
+        same_category = [o for o in self.objects if o.category == obj.category]
+        return len(same_category) == 1 or sum(o.colour == obj.colour for o in same_category) == 1
+
+    def absent_reference(self, seed_text: str) -> str:
+        """A "colour category" naming nothing in the whole scene (the category itself absent when one is),
+        chosen deterministically from ``seed_text`` without touching the generator's random stream."""
+        if self._absent is None:
+            names = {o.name for o in self.scene.objects}
+            present = {o.category for o in self.scene.objects}
+            categories = [c.name for c in CATEGORIES if c.name not in present] or [c.name for c in CATEGORIES]
+            self._absent = [f"{colour} {c}" for c in categories for colour in COLOURS if f"{colour} {c}" not in names]
+        return self._absent[zlib.crc32(seed_text.encode()) % len(self._absent)]
+
+    def relation_targets(self, relation: str) -> list[list[float]]:
+        """World-frame targets of ``relation`` about every referable local object (every referable pair for
+        "between"): the choices of a guesser that reads the relation but picks the object at random."""
+        referable = [o for o in self.objects if self.referable(o)]
+        groups = combinations(referable, 2) if relation == "between" else ((o, None) for o in referable)
+        targets = [self.landmark_target(relation, obj, other) for obj, other in groups]
+        return [t.tolist() for t in targets if t is not None]
 
     @staticmethod
     def _support(obj: SceneObject, direction: np.ndarray) -> float:
@@ -186,7 +216,13 @@ class InstructionGenerator:
                 continue
             text, template = self._template(relation, ref=ref, ref2=ref2)
             referred = [obj.index] + ([other.index] if other is not None else [])
-            picks.append(Candidate(text, target, relation, template, referred))
+            candidate = Candidate(text, target, relation, template, referred)
+            # Every referring expression replaced (both of "between"), so the sentence names nothing in the scene.
+            absent = [self.absent_reference(f"{text}/{k}") for k in range(len(referred))]
+            options = TEMPLATES[relation][int(template.rsplit("/", 1)[1])]
+            words = options.format(ref=absent[0], ref2=absent[-1])
+            candidate.corrupted = {"instruction": words, "reference": " and ".join(absent)}
+            picks.append(candidate)
             if len(picks) == 2:
                 break
         if len(picks) < 2:

@@ -215,6 +215,9 @@ class ProceduralSimulator:
                 "template_id": candidate.template_id,
                 "referred": [scene.objects[i].name for i in candidate.referred],
                 "counterfactual": swap,
+                "corrupted": candidate.corrupted,
+                # Only for the kept ones: every referable object's target costs a snap each.
+                "alternatives": generator.relation_targets(candidate.relation) if swap is not None else None,
             }
             window = self._window(free, position, candidate.target_xy, timestep)
             chosen.append(

@@ -1,0 +1,91 @@
+"""Procedural renderer benchmark: 4-view RGB-D samples per second, the shipped tiled renderer against the reference.
+
+The shipped default (``tile=56``: each view split into 56-pixel tiles, each tile traced against the primitives in
+its frustum only) against the reference ``tile=None`` (every ray against every primitive in one vectorised pass),
+measured in the same run on one scene and one free pose. A sample is one ``Renderer.render`` call: rgb (4, S, S, 3)
+uint8, depth (4, S, S) float32. The images of both are compared exactly.
+
+    python experiments/benchmarks/renderer.py                       # 112² and 448², prints markdown
+    python experiments/benchmarks/renderer.py --write docs/benchmarks.md
+    python experiments/benchmarks/renderer.py --quick               # 112² and 224², 1 repeat
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from benchmark_report import machine_description, median_seconds, write_section
+
+from beacon.sim.procedural.renderer import Renderer, RigSpec
+from beacon.sim.procedural.scene import generate_scene
+from beacon.sim.protocol import Pose
+
+SHIPPED_TILE = 56
+SCENE_SEED, TIMESTEP = 4, 2
+
+
+def free_pose(scene) -> Pose:
+    """A traversable pose inside the scene (as the renderer's equality test picks it)."""
+    free = np.argwhere(scene.world_grid(0.1))
+    xy = (free[len(free) // 3] + 0.5) * 0.1
+    return Pose(float(xy[0]), float(xy[1]), 0.7)
+
+
+def run(sizes: list[int], repeats: int) -> list[dict]:
+    """Per image side S: samples/s of the shipped and the reference renderer, and whether their images match."""
+    scene = generate_scene(SCENE_SEED)
+    pose = free_pose(scene)
+    rows = []
+    for size in sizes:
+        renderers = {
+            name: Renderer(scene, RigSpec(size=size), tile=tile)
+            for name, tile in (("shipped", SHIPPED_TILE), ("reference", None))
+        }
+        seconds = {name: median_seconds(lambda r=r: r.render(pose, TIMESTEP), repeats) for name, r in renderers.items()}
+        shipped, reference = (renderers[name].render(pose, TIMESTEP) for name in ("shipped", "reference"))
+        identical = np.array_equal(shipped.rgb, reference.rgb) and np.array_equal(shipped.depth, reference.depth)
+        rows.append(
+            dict(size=size, shipped=1 / seconds["shipped"], reference=1 / seconds["reference"], identical=identical)
+        )
+        print(f"done {size}²", flush=True)
+    return rows
+
+
+def markdown(rows: list[dict], repeats: int) -> str:
+    lines = [
+        "### Procedural renderer (`experiments/benchmarks/renderer.py`)",
+        "",
+        f"Scene seed {SCENE_SEED}, one free pose, timestep {TIMESTEP}; one sample = 4 views of RGB-D; median of "
+        f"{repeats} renders after a warm-up. Shipped: `tile={SHIPPED_TILE}` (frustum-culled tiles); reference: "
+        "`tile=None` (every ray against every primitive). `ratio` = shipped samples/s ÷ reference samples/s (above 1 "
+        "is faster); `identical` = `np.array_equal` on rgb and on depth.",
+        "",
+        "| image | shipped samples/s | reference samples/s | ratio | identical |",
+        "|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['size']}² | {r['shipped']:.2f} | {r['reference']:.2f} | {r['shipped'] / r['reference']:.2f} | "
+            f"{'yes' if r['identical'] else 'NO'} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[112, 448])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--quick", action="store_true", help="112² and 224², 1 repeat")
+    parser.add_argument("--write", help="markdown file whose renderer section is replaced with the results")
+    args = parser.parse_args()
+    sizes, repeats = ([112, 224], 1) if args.quick else (args.sizes, args.repeats)
+    table = markdown(run(sizes, repeats), repeats)
+    print(table)
+    if args.write:
+        write_section(args.write, "renderer", machine_description() + "\n\n" + table)
+        print(f"wrote the renderer section of {args.write}")
+
+
+if __name__ == "__main__":
+    main()

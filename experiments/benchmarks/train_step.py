@@ -1,0 +1,156 @@
+"""Train-step benchmark: seconds per Stage-1 and Stage-2 optimiser step on the tiny preset, with the forward time
+of each component (VLM, free-space cue, image branch, geometry branch, gate, fusion / head, loss) and peak memory.
+
+One real batch from the embedded dataset's val split (built if missing); AdamW as in training; medians of
+``--repeats`` steps after one warm-up. Peak memory is the process's peak resident set size (CPU).
+
+    python experiments/benchmarks/train_step.py                          # full, full_xattn, vlm_point_head
+    python experiments/benchmarks/train_step.py --experiments full --repeats 3
+    python experiments/benchmarks/train_step.py --write docs/benchmarks.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import statistics
+import time
+from collections import defaultdict
+from contextlib import contextmanager
+from pathlib import Path
+
+import torch
+from benchmark_report import compose, machine_description, write_section
+from omegaconf import OmegaConf
+
+import beacon.models.bev.encoder as encoder_module
+from beacon.data.datamodule import collate
+from beacon.data.store import MANIFEST, open_split
+from beacon.lit.stages import Stage1Module, Stage2Module
+
+COMPONENTS = ("vlm", "freespace", "image_branch", "geometry_branch", "gate", "head", "loss")
+
+
+class ForwardTimer:
+    """Wall time of each component's forward, summed over a step (hooks; the free-space cue by wrapping)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = defaultdict(float)
+        self._started: dict[str, float] = {}
+
+    def attach(self, name: str, module: torch.nn.Module | None) -> None:
+        if module is None:
+            return
+        module.register_forward_pre_hook(lambda *_: self._started.__setitem__(name, time.perf_counter()))
+        module.register_forward_hook(lambda *_: self._add(name))
+
+    def _add(self, name: str) -> None:
+        self.seconds[name] += time.perf_counter() - self._started.pop(name)
+
+    @contextmanager
+    def freespace(self):
+        original = encoder_module.freespace_from_depth
+
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            out = original(*args, **kwargs)
+            self.seconds["freespace"] += time.perf_counter() - start
+            return out
+
+        encoder_module.freespace_from_depth = timed
+        try:
+            yield
+        finally:
+            encoder_module.freespace_from_depth = original
+
+
+def _batch(cfg, batch_size: int) -> dict:
+    if not (Path(cfg.data.root) / MANIFEST).is_file():
+        raise SystemExit(f"train_step.py: no dataset at {cfg.data.root}; build it with `python -m beacon.data.build`")
+    split = open_split(cfg.data.root, "val")
+    return collate([split[i] for i in range(batch_size)])
+
+
+def _steps(step, optimiser, repeats: int) -> float:
+    times = []
+    for k in range(repeats + 1):
+        start = time.perf_counter()
+        optimiser.zero_grad(set_to_none=True)
+        step().backward()
+        optimiser.step()
+        if k:  # the first is the warm-up
+            times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def stage2(experiment: str, batch_size: int, repeats: int) -> dict:
+    cfg = compose([f"experiment={experiment}"])
+    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
+    module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
+    model = module.model.train()
+    timer = ForwardTimer()
+    parts = model.components()
+    for name in ("vlm", "image_branch", "geometry_branch", "gate", "head", "loss"):
+        timer.attach(name, parts[name])
+    batch = _batch(cfg, batch_size)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
+    with timer.freespace():
+        seconds = _steps(lambda: model.loss(model(batch).head, batch), optimiser, repeats)
+    forward = {k: v / (repeats + 1) for k, v in timer.seconds.items()}
+    return {"stage": "stage2", "experiment": experiment, "step_s": seconds, "forward": forward}
+
+
+def stage1(batch_size: int, repeats: int) -> dict:
+    cfg = compose(["experiment=full"])
+    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
+    module = Stage1Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage1)).train()
+    timer = ForwardTimer()
+    timer.attach("vlm", module.vlm)
+    batch = _batch(cfg, batch_size)
+    optimiser = torch.optim.AdamW(module.parameters(), lr=1e-4)
+    seconds = _steps(lambda: module.loss(module.vlm(batch, answers=batch["stage1_answer"]), batch), optimiser, repeats)
+    forward = {k: v / (repeats + 1) for k, v in timer.seconds.items()}
+    return {"stage": "stage1", "experiment": "full", "step_s": seconds, "forward": forward}
+
+
+def markdown(rows: list[dict], batch_sizes: dict[str, int], repeats: int) -> str:
+    lines = [
+        "### Train step (tiny preset)",
+        "",
+        machine_description(),
+        "",
+        f"Median of {repeats} optimiser steps (forward + backward + AdamW) on one real batch; the forward time of "
+        "each component is the mean per step (`head` includes the fusion decoder, `gate` excludes the branches). "
+        f"Batch sizes: Stage 1 {batch_sizes['stage1']}, Stage 2 {batch_sizes['stage2']} (the tiny preset's). "
+        "`python experiments/benchmarks/train_step.py`.",
+        "",
+        "| stage | experiment | s / step | " + " | ".join(f"{c} fwd s" for c in COMPONENTS) + " |",
+        "|---|---|---:|" + "---:|" * len(COMPONENTS),
+    ]
+    for row in rows:
+        forward = [f"{row['forward'][c]:.3f}" if c in row["forward"] else "—" for c in COMPONENTS]
+        lines.append(f"| {row['stage']} | {row['experiment']} | {row['step_s']:.3f} | " + " | ".join(forward) + " |")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    lines += ["", f"Peak resident memory of the benchmark process: {peak:.0f} MiB."]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--experiments", nargs="+", default=["full", "full_xattn", "vlm_point_head"])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--write", help="markdown file whose train_step section is replaced")
+    args = parser.parse_args()
+    cfg = compose([])
+    batch_sizes = {"stage1": int(cfg.optim.stage1.batch_size), "stage2": int(cfg.optim.stage2.batch_size)}
+    torch.manual_seed(0)
+    rows = [stage1(batch_sizes["stage1"], args.repeats)]
+    rows += [stage2(e, batch_sizes["stage2"], args.repeats) for e in args.experiments]
+    text = markdown(rows, batch_sizes, args.repeats)
+    print(text)
+    if args.write:
+        write_section(args.write, "train_step", text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,76 @@
+"""Chance levels of a split, computed from its data: what a model that ignores part of the input would score.
+
+- ``random_object`` (landmark samples): pick uniformly one of the targets the instruction's relation gives for the
+  referable objects of the local area (the sample's ``alternatives``) — a model that reads the relation but not
+  which object is meant. Expected hits, exactly.
+- ``random_traversable``: a uniformly random traversable cell of the sample's map. Expected hits, exactly.
+- ``straight_ahead``: the point straight ahead at the train split's median target distance.
+
+Each block has the metric keys of :func:`beacon.metrics.navigation.summarise` (percent) and ``count``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from beacon.geometry import BEVGrid
+from beacon.metrics.navigation import THRESHOLDS, per_sample, summarise, target_fields
+
+
+def random_object(result: dict[str, Any], grid: BEVGrid) -> dict[str, float] | None:
+    """Expected metrics of guessing one of each landmark sample's ``alternatives`` at random (None without any)."""
+    rows = [k for k, a in enumerate(result.get("alternatives") or []) if a]
+    if not rows:
+        return None
+    owner = np.concatenate([[k] * len(result["alternatives"][k]) for k in rows])
+    points = torch.tensor([p for k in rows for p in result["alternatives"][k]], dtype=torch.float64)
+    index = torch.from_numpy(owner)
+    hits = per_sample(points, result["target"][index], result["traversable"][index], grid)
+    # The mean over each sample's alternatives, then over samples: every sample weighs the same.
+    weights = 1.0 / np.bincount(owner)[owner]
+    block = {k: float(100.0 * np.sum(v * weights) / len(rows)) for k, v in hits.items()}
+    return {**block, **_means(block), "count": len(rows)}
+
+
+def random_traversable(result: dict[str, Any], grid: BEVGrid) -> dict[str, float]:
+    """Expected metrics of a uniformly random traversable cell, sample by sample (samples with none are skipped)."""
+    maps = result["traversable"].numpy().astype(bool)
+    keep = maps.reshape(len(maps), -1).any(axis=1)
+    maps, target = maps[keep], result["target"][keep].double()
+    fields = target_fields(target, maps, grid)
+    centres = grid.cell_to_xy(torch.stack(torch.meshgrid(*[torch.arange(grid.size)] * 2, indexing="ij"), -1))
+    euclid = torch.linalg.vector_norm(centres[None].double() - target[:, None, None], dim=-1).numpy()
+    free = maps.reshape(len(maps), -1).sum(axis=1)
+    out: dict[str, float] = {"sir": 0.0}
+    for t in THRESHOLDS:
+        geo = 100.0 * float(np.mean(((fields <= t + 1e-6) & maps).reshape(len(maps), -1).sum(axis=1) / free))
+        out[f"geo_acc@{t}"] = out[f"geo_acc_snap@{t}"] = geo
+        out[f"euc_acc@{t}"] = 100.0 * float(np.mean(((euclid <= t + 1e-9) & maps).reshape(len(maps), -1).sum(1) / free))
+    return {**out, **_means(out), "count": int(keep.sum())}
+
+
+def straight_ahead(result: dict[str, Any], grid: BEVGrid, distance_m: float) -> dict[str, float]:
+    """Metrics of the point (distance_m, 0) for every sample."""
+    pred = torch.tensor([[distance_m, 0.0]]).expand(len(result["target"]), 2)
+    return summarise(per_sample(pred, result["target"], result["traversable"], grid))
+
+
+def _means(block: dict[str, float]) -> dict[str, float]:
+    return {
+        f"{n}_mean": float(np.mean([block[f"{n}@{t}"] for t in THRESHOLDS]))
+        for n in ("geo_acc", "euc_acc", "geo_acc_snap")
+    }
+
+
+def chance_levels(result: dict[str, Any], grid: BEVGrid, straight_distance_m: float) -> dict[str, dict[str, float]]:
+    """The three chance levels of a :func:`beacon.evaluate.predict`-style result (``random_object`` only when the
+    split has landmark alternatives, i.e. a generator-4 dataset or newer)."""
+    levels = {
+        "random_traversable": random_traversable(result, grid),
+        "straight_ahead": straight_ahead(result, grid, straight_distance_m),
+    }
+    guessed = random_object(result, grid)
+    return {"random_object": guessed, **levels} if guessed is not None else levels
