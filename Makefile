@@ -35,14 +35,19 @@ bench: setup
 	$(PY) experiments/benchmarks/bev_pool.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/renderer.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/geodesic.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/freespace.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/loader.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/train_step.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/predictor.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/scaling.py --write docs/benchmarks.md
 
-# The main job on the embedded default: builds the dataset if missing, trains both stages, evaluates, prints the table.
+# The main job on the embedded default: builds the dataset if missing, trains both stages of the paper's model
+# (experiment=full) and of the instruction-conditioned one (experiment=full_xattn), evaluates each, and prints
+# both rows with their grounding diagnostics.
+DEMO_DIR ?= runs/demo
 demo: setup
-	$(PY) -m beacon.train experiment=full
+	$(PY) -m beacon.train -m experiment=full,full_xattn hydra.sweep.dir=$(DEMO_DIR)
+	$(PY) -m beacon.report dir=$(DEMO_DIR)
 
 clean:
 	rm -rf runs multirun outputs .pytest_cache

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+import torch
 from benchmark_report import machine_description, median_seconds, write_section
 
 from beacon.sim.procedural.renderer import Renderer, RigSpec
@@ -59,7 +60,8 @@ def markdown(rows: list[dict], repeats: int) -> str:
         f"Scene seed {SCENE_SEED}, one free pose, timestep {TIMESTEP}; one sample = 4 views of RGB-D; median of "
         f"{repeats} renders after a warm-up. Shipped: `tile={SHIPPED_TILE}` (frustum-culled tiles); reference: "
         "`tile=None` (every ray against every primitive). `ratio` = shipped samples/s ÷ reference samples/s (above 1 "
-        "is faster); `identical` = `np.array_equal` on rgb and on depth.",
+        "is faster); `identical` = `np.array_equal` on rgb and on depth. One torch thread, as each data-build "
+        "worker runs.",
         "",
         "| image | shipped samples/s | reference samples/s | ratio | identical |",
         "|---:|---:|---:|---:|---|",
@@ -78,7 +80,9 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="112² and 224², 1 repeat")
     parser.add_argument("--write", help="markdown file whose renderer section is replaced with the results")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (the data build runs 1 per worker)")
     args = parser.parse_args()
+    torch.set_num_threads(args.threads)
     sizes, repeats = ([112, 224], 1) if args.quick else (args.sizes, args.repeats)
     table = markdown(run(sizes, repeats), repeats)
     print(table)

@@ -158,3 +158,13 @@ def test_full_tiny_model_trains_a_step_on_a_real_batch(real_batch, ablation: str
             assert parameter.grad is not None, f"{name} got no gradient"
     xy = model.predict_xy(output)
     assert xy.shape == (4, 2) and torch.isfinite(xy).all()
+
+
+def test_full_xattn_is_full_with_the_instruction_conditioned_fusion_only() -> None:
+    full, xattn = report("experiment=full"), report("experiment=full_xattn")
+    changed = {k for k in _names(full) if _names(full)[k] != _names(xattn)[k]}
+    assert changed == {"fusion"} and _names(xattn)["fusion"] == "xattn"
+    build_model(compose(["experiment=full_xattn"]).model, GRID)
+    long = compose(["experiment=full_xattn_long"])
+    assert long.model == compose(["experiment=full_xattn"]).model
+    assert (long.optim.stage2.max_steps, long.optim.stage2.batch_size) == (1600, 16)
