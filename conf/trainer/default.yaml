@@ -3,7 +3,9 @@ _target_: lightning.Trainer
 accelerator: cpu
 devices: 1
 precision: 32-true
-max_epochs: 1
+# Each stage ends after its optim.<stage>.max_steps optimiser steps, however many epochs that takes (-1: no epoch
+# limit). A positive max_epochs that ends a stage earlier is reported as a warning.
+max_epochs: -1
 accumulate_grad_batches: 1
 gradient_clip_val: null
 deterministic: false

@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -133,6 +134,12 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         started = time.perf_counter()
         trainer.fit(module, train_dataloaders=data.train_dataloader(), ckpt_path=resume, weights_only=True)
         trainer.save_checkpoint(last, weights_only=False)  # the full state at the end of the stage
+        if trainer.global_step < int(optim["max_steps"]) and not trainer.interrupted:
+            warnings.warn(
+                f"{stage} stopped at step {trainer.global_step} of optim.{stage}.max_steps={optim['max_steps']}: "
+                f"trainer.max_epochs={cfg.trainer.max_epochs} ended it first (-1 lets max_steps decide)",
+                stacklevel=1,
+            )
         loss = trainer.callback_metrics.get(f"{stage}/loss")
         trained.append(
             {

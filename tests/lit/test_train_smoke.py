@@ -94,3 +94,12 @@ def test_export_reload_and_merge(tmp_path) -> None:
         assert torch.allclose(merged.model(batch).head.logits, expected, atol=1e-4)
     assert not any("lora_" in name for name, _ in merged.named_parameters())
     assert small > 0
+
+
+def test_max_steps_decide_a_stage_and_an_epoch_limit_that_ends_it_first_warns(tmp_path) -> None:
+    # 32 train samples at batch 4: 8 steps an epoch, 12 asked for.
+    common = ("stages=[stage2]", "optim.stage2.max_steps=12", "train_images.every_n_steps=0")
+    by_steps = smoke(tmp_path, *common, f"hydra.run.dir={tmp_path / 'steps'}")
+    assert "stage2     12 steps" in by_steps.stdout and "stopped at step" not in by_steps.stderr
+    by_epochs = smoke(tmp_path, *common, "trainer.max_epochs=1", f"hydra.run.dir={tmp_path / 'epochs'}")
+    assert "stage2 stopped at step 8 of optim.stage2.max_steps=12" in by_epochs.stderr
