@@ -204,10 +204,16 @@ def table(metrics: dict[str, dict]) -> str:
     for subset in ("val", "val_occluded"):
         m = metrics[subset]
         lines.append(f"| {subset} | {m['count']} | " + " | ".join(f"{m[k]:.2f}" for k in TABLE_KEYS) + " |")
+    families = metrics.get("by_family", {})
+    if families:
+        lines.append(
+            "\ngeo_acc_mean by instruction family: "
+            + "   ".join(f"{name} {block['geo_acc_mean']:.1f} (n={block['count']})" for name, block in families.items())
+        )
     swap = metrics.get("swap", {})
     if swap.get("count"):
         lines.append(
-            f"\ncounterfactual swap ({swap['count']} landmark samples): follows_swap {swap['follows_swap']:.1f}%, "
+            f"counterfactual swap ({swap['count']} landmark samples): follows_swap {swap['follows_swap']:.1f}%, "
             f"moved {swap['moved']:.1f}%, "
             f"geo_acc_mean {swap['original']['geo_acc_mean']:.2f} with the original instruction, "
             f"{swap['swapped']['geo_acc_mean']:.2f} with the swapped one (against its new target)"

@@ -179,10 +179,6 @@ def print_summary(cfg: DictConfig, run_dir: Path, trained: list[dict[str, Any]],
         )
     console.print()
     console.print(table(metrics), markup=False)
-    families = "   ".join(
-        f"{name} {block['geo_acc_mean']:.1f} (n={block['count']})" for name, block in metrics["by_family"].items()
-    )
-    console.print(f"\ngeo_acc_mean by instruction family: {families}")
     pictures = " · stage2/images/" if (run_dir / "stage2" / "images").is_dir() else ""
     console.print(f"files       metrics.json · eval/{{predictions.jsonl,table.md,viz/}}{pictures} · <stage>/export/")
     console.print(f"evaluate    python -m beacon.eval ckpt={run_dir / 'stage2' / 'checkpoints' / 'last.ckpt'}")
