@@ -111,7 +111,7 @@ def _free_samples_by_ray(points, valid, cam_to_agent, grid, distances, band, hit
     """Free-sample counts (B·G²,) walking every ray: R × S samples."""
     cells = grid.size * grid.size
     hits, starts = points[valid], _origins(cam_to_agent, valid.shape)[valid]
-    free = torch.zeros(points.shape[0] * cells)
+    free = torch.zeros(points.shape[0] * cells, device=points.device)
     for begin in range(0, hits.shape[0], chunk_rays):
         end = begin + chunk_rays
         start, delta = starts[begin:end], hits[begin:end] - starts[begin:end]
@@ -146,14 +146,21 @@ def _free_samples_by_column(points, valid, cam_to_agent, grid, distances, band, 
     start = cam_to_agent[..., :2, 3][:, :, None, :]  # (B, V, 1, 2)
     samples = start[..., None, :] + distances[:, None] * direction[..., None, :]  # (B, V, w, S, 2)
     flat, in_grid = grid.flat_index(samples.reshape(-1, 2))
-    batch = torch.arange(batch_size).view(-1, 1, 1, 1).expand(batch_size, views, width, num_samples).reshape(-1)
+    device = points.device
+    batch = (
+        torch.arange(batch_size, device=device)
+        .view(-1, 1, 1, 1)
+        .expand(batch_size, views, width, num_samples)
+        .reshape(-1)
+    )
     flat = (flat + batch * cells).view(-1, num_samples)  # (C, S)
     in_grid = in_grid.view(-1, num_samples)
 
     # Each valid ray's range [first, end) of its column's samples.
-    column = (torch.arange(batch_size * views).view(batch_size, views, 1, 1) * width + torch.arange(width)).expand(
-        valid.shape
-    )[valid]  # (R,)
+    column = (
+        torch.arange(batch_size * views, device=device).view(batch_size, views, 1, 1) * width
+        + torch.arange(width, device=device)
+    ).expand(valid.shape)[valid]  # (R,)
     ray_length = length[valid].clamp_min(1e-9)
     slope = delta[..., 2][valid] / ray_length  # height change per metre along the ground
     height0 = origins[..., 2][valid]
@@ -163,7 +170,7 @@ def _free_samples_by_column(points, valid, cam_to_agent, grid, distances, band, 
     last = torch.searchsorted(distances, hi.contiguous(), right=True)  # first d > hi
     # Samples in the ray's own hit cell form a suffix of [0, before_hit) (a cell is convex): count them back.
     trailing = math.ceil(grid.cell_m * 2.0**0.5 / step) + 1
-    back = before_hit[:, None] - 1 - torch.arange(trailing)  # (R, K)
+    back = before_hit[:, None] - 1 - torch.arange(trailing, device=device)  # (R, K)
     inside = back >= 0
     clamped = back.clamp_min(0)
     in_hit_cell = inside & in_grid[column[:, None], clamped] & (flat[column[:, None], clamped] == hit_cell[:, None])
@@ -171,10 +178,10 @@ def _free_samples_by_column(points, valid, cam_to_agent, grid, distances, band, 
     end = torch.minimum(torch.minimum(before_hit, last), before_hit - suffix)
     keep = end > first
 
-    marks = torch.zeros(flat.shape[0] * (num_samples + 1))
+    marks = torch.zeros(flat.shape[0] * (num_samples + 1), device=device)
     offsets = column[keep] * (num_samples + 1)
-    marks.index_add_(0, offsets + first[keep], torch.ones(int(keep.sum())))
-    marks.index_add_(0, offsets + end[keep], -torch.ones(int(keep.sum())))
+    marks.index_add_(0, offsets + first[keep], torch.ones(int(keep.sum()), device=device))
+    marks.index_add_(0, offsets + end[keep], -torch.ones(int(keep.sum()), device=device))
     counts = marks.view(-1, num_samples + 1).cumsum(dim=1)[:, :num_samples]  # (C, S) rays counting each sample
     weights = (counts * in_grid).flatten()
     return torch.bincount(flat.flatten(), weights=weights, minlength=batch_size * cells).float()
