@@ -71,7 +71,11 @@ def evaluate_baseline(cfg, options: dict[str, str]) -> None:
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"beacon.eval: {error}") from None
     out = Path(options["out"]) if options["out"] else Path(str(cfg.paths.runs_dir)) / "baselines" / name
-    info = {**provenance({"baseline": name, **settings}, Path(str(cfg.data.root))), "baseline": name}
+    info = {
+        **provenance({"baseline": name, **settings}, Path(str(cfg.data.root))),
+        "baseline": name,
+        "baseline_seed": int(settings["seed"]),
+    }
     metrics = write_evaluation(points_result(samples, pred), dataset, out, info, extra=extra)
     print(f"baseline {name} on {options['split']} — {out}\n{table(metrics)}")
     for key in ("missing", "unparsable", "unreadable_lines", "unknown_sample_ids", "no_valid_floor_point"):

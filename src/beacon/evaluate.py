@@ -60,7 +60,7 @@ def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = No
 
 
 _TENSORS = ("pred", "target", "traversable", "occluded", "index", "swap_pred", "swap_target", "corrupted_pred")
-_LISTS = ("sample_id", "family", "relation", "alternatives")
+_LISTS = ("sample_id", "family", "relation", "occlusion_cause", "alternatives")
 
 
 @torch.no_grad()
@@ -193,7 +193,7 @@ def split_summaries(hits: dict[str, np.ndarray], occluded: np.ndarray) -> dict[s
 
 
 def _breakdown(hits: dict[str, np.ndarray], labels: list[str]) -> dict[str, dict[str, float]]:
-    """The metrics of each group of samples sharing a label (instruction family or relation)."""
+    """The metrics of each group of samples sharing a label (instruction family, relation, occlusion cause)."""
     labels_array = np.array(labels)
     return {label: summarise({k: v[labels_array == label] for k, v in hits.items()}) for label in sorted(set(labels))}
 
@@ -284,6 +284,9 @@ def write_evaluation(
         **split_summaries(hits, occluded),
         "by_family": _breakdown(hits, result["family"]),
         "by_relation": _breakdown(hits, result["relation"]),
+        "by_occlusion_cause": _breakdown(
+            {k: v[occluded] for k, v in hits.items()}, list(np.array(result["occlusion_cause"])[occluded])
+        ),
         **({"swap": swap_diagnostic(result, grid)} if "swap_pred" in result else {}),
         **({"corrupted": corrupted_diagnostic(result, grid)} if "corrupted_pred" in result else {}),
         "chance": chance_levels(result, grid, straight_distance_m(dataset)),

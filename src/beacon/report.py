@@ -65,7 +65,14 @@ PAPER: dict[str, dict[str, dict[str, float]]] = {
 }
 
 TABLES = {
-    "Table I — main comparison": ("vlm_point_head", "full", "full_xattn"),
+    "Table I — main comparison": (
+        "random_traversable",
+        "straight_ahead",
+        "visible_floor_oracle",
+        "vlm_point_head",
+        "full",
+        "full_xattn",
+    ),
     "Table II — Ego-Aligned VLM and BEV-space ablations": (
         "no_stage1_no_3dpe",
         "no_3dpe",
@@ -80,16 +87,23 @@ TABLES = {
 
 
 def collect(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
-    """row name -> the metrics.json contents of its seeds (with ``seed`` added)."""
+    """row name -> the metrics.json contents of its seeds (with ``seed`` added). A trained job is a folder with
+    ``metrics.json`` and ``config.yaml``; a scored baseline (``beacon.eval baseline=NAME out=...``) a folder whose
+    ``metrics.json`` names the baseline in its provenance (row: the baseline's name)."""
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for metrics_file in sorted(Path(sweep_dir).rglob("metrics.json")):
+        metrics = json.loads(metrics_file.read_text())
         config_file = metrics_file.parent / "config.yaml"
-        if not config_file.is_file():
+        baseline = metrics.get("provenance", {}).get("baseline")
+        if config_file.is_file():
+            config = yaml.safe_load(config_file.read_text())
+            ablation = config.get("ablation_name", "none")
+            row, seed = (config["experiment_name"] if ablation == "none" else ablation), config.get("seed")
+        elif baseline:
+            row, seed = baseline, metrics["provenance"].get("baseline_seed", 0)
+        else:
             continue
-        config = yaml.safe_load(config_file.read_text())
-        ablation = config.get("ablation_name", "none")
-        row = config["experiment_name"] if ablation == "none" else ablation
-        rows[row].append({**json.loads(metrics_file.read_text()), "seed": config.get("seed")})
+        rows[row].append({**metrics, "seed": seed})
     return dict(rows)
 
 
@@ -116,6 +130,11 @@ DIAGNOSTICS = {
     "chance_random_traversable": ("chance", "random_traversable", "geo_acc_mean"),
     "chance_straight_ahead": ("chance", "straight_ahead", "geo_acc_mean"),
 }
+
+
+#: Per-group blocks of every metrics.json kept in the results (the groups every seed has), with these metrics.
+BREAKDOWNS = ("by_family", "by_occlusion_cause")
+BREAKDOWN_KEYS = ("geo_acc_mean", "euc_acc_mean", "sir", "count")
 
 
 def _lookup(job: dict[str, Any], path: tuple[str, ...]) -> float | None:
@@ -145,6 +164,12 @@ def aggregate(jobs: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]
         if all(v is not None for v in values):
             diagnostics[name] = _spread(values)
     out["diagnostics"] = diagnostics
+    for breakdown in BREAKDOWNS:
+        groups = set.intersection(*(set(job.get(breakdown, {})) for job in jobs))
+        out[breakdown] = {
+            group: {key: _spread([job[breakdown][group][key] for job in jobs]) for key in BREAKDOWN_KEYS}
+            for group in sorted(groups)
+        }
     return out
 
 

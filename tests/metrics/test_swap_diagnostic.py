@@ -80,3 +80,36 @@ def test_reusing_the_views_bev_features_changes_nothing(tiny_dataset) -> None:
         fresh = model(batch)
         reused = model(batch, bev=fresh.bev)
     assert fresh.bev is not None and torch.allclose(reused.head.logits, fresh.head.logits)
+
+
+class _WrongOnCause(torch.nn.Module):
+    """The true target, except for occluded samples whose occlusion cause is ``cause`` (answered 3.6 m or more off)."""
+
+    def __init__(self, dataset, cause: str) -> None:
+        super().__init__()
+        self.samples = {dataset[i]["sample_id"]: dataset[i] for i in range(len(dataset))}
+        self.cause = cause
+
+    def forward(self, batch):
+        xy = []
+        for sample_id in batch["sample_id"]:
+            sample = self.samples[sample_id]
+            wrong = sample["occluded"] and sample["occlusion_cause"] == self.cause
+            xy.append(list(map(float, -sample["target_xy"] if wrong else sample["target_xy"])))
+        return SimpleNamespace(xy=torch.tensor(xy), head=SimpleNamespace(logits=None))
+
+    def predict_xy(self, output):
+        return output.xy
+
+
+def test_occlusion_cause_breakdown_partitions_the_occluded_subset(tiny_dataset, tmp_path) -> None:
+    dataset = open_split(tiny_dataset, "val")
+    causes = [dataset[i]["occlusion_cause"] for i in range(len(dataset)) if dataset[i]["occluded"]]
+    assert causes, "the tiny val split has no occluded sample"
+    worst = max(set(causes), key=causes.count)
+    metrics = evaluate(_WrongOnCause(dataset, worst), dataset, tmp_path, {})
+    breakdown = metrics["by_occlusion_cause"]
+    assert {cause: block["count"] for cause, block in breakdown.items()} == {c: causes.count(c) for c in set(causes)}
+    assert sum(block["count"] for block in breakdown.values()) == metrics["val_occluded"]["count"]
+    for cause, block in breakdown.items():
+        assert block["euc_acc_mean"] == (0.0 if cause == worst else 100.0)
