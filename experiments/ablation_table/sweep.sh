@@ -7,6 +7,7 @@
 # <job>/ (commit that folder: it is the sweep's record); before running, the copies there are put back into the
 # sweep folder, so a sweep resumes on another machine from a clone, skipping every finished job.
 # Schedule: the tiny preset's (conf/optim/tiny.yaml, the one `make demo` uses). SEEDS="0 1" to run fewer.
+# Then the report (results.md / .json / .csv / .tex beside runs/) and pictures of the best and worst cases.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SWEEP=${SWEEP:-multirun/ablation_table}
@@ -40,3 +41,9 @@ for name in straight_ahead visible_floor_oracle; do # deterministic: one "seed"
 done
 sync "$SWEEP" "$RUNS"
 $PY -m beacon.report dir="$RUNS" out="$RUNS/.."
+# The best, median and worst val cases of seed 0 of the paper's model and of the point-head baseline, as pictures
+# (needs the checkpoints, so only on the machine that trained them).
+for row in full-none vlm_point_head-none; do
+    ckpt="$SWEEP/$row-s0/stage2/checkpoints/last.ckpt"
+    [ ! -e "$ckpt" ] || $PY -m beacon.viz.predictions ckpt="$ckpt" n=6 out="$RUNS/../cases/${row%-none}"
+done

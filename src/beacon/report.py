@@ -21,6 +21,8 @@ import numpy as np
 import yaml
 from scipy import stats
 
+from beacon import findings
+
 SUBSETS = ("val", "val_occluded")
 COLUMNS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
 LABELS = {"geo_acc_mean": "GeoAcc", "euc_acc_mean": "EucAcc", "sir": "SIR", "geo_acc_snap_mean": "GeoAcc_snap"}
@@ -99,6 +101,7 @@ def collect(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
             config = yaml.safe_load(config_file.read_text())
             ablation = config.get("ablation_name", "none")
             row, seed = (config["experiment_name"] if ablation == "none" else ablation), config.get("seed")
+            metrics["schedule"] = schedule(config)
         elif baseline:
             row, seed = baseline, metrics["provenance"].get("baseline_seed", 0)
         else:
@@ -107,15 +110,25 @@ def collect(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
     return dict(rows)
 
 
+def schedule(config: dict[str, Any]) -> str:
+    """A job's training schedule in words, e.g. ``stage1 150 × 16, stage2 150 × 8`` (optimiser steps × batch)."""
+    optim = config.get("optim", {})
+    return ", ".join(
+        f"{stage} {optim[stage]['max_steps']} × {optim[stage]['batch_size']}"
+        for stage in config.get("stages", [])
+        if stage in optim
+    )
+
+
 def _spread(values: list[float]) -> dict[str, Any]:
-    """{mean, ci95 (t-based 95% interval over seeds, None for one seed), seeds}."""
+    """{mean, ci95 (t-based 95% interval over seeds, None for one seed), seeds, values (one per seed)}."""
     array = np.array(values, dtype=np.float64)
     mean = float(array.mean())
     ci = None
     if len(array) > 1:
         half = float(stats.t.ppf(0.975, len(array) - 1) * array.std(ddof=1) / math.sqrt(len(array)))
         ci = [mean - half, mean + half]
-    return {"mean": mean, "ci95": ci, "seeds": len(array)}
+    return {"mean": mean, "ci95": ci, "seeds": len(array), "values": array.tolist()}
 
 
 DIAGNOSTICS = {
@@ -157,6 +170,7 @@ def aggregate(jobs: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]
             "mean": float(np.mean([job[subset]["count"] for job in jobs])),
             "ci95": None,
             "seeds": len(jobs),
+            "values": [job[subset]["count"] for job in jobs],
         }
     diagnostics = {}
     for name, path in DIAGNOSTICS.items():
@@ -164,6 +178,7 @@ def aggregate(jobs: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]
         if all(v is not None for v in values):
             diagnostics[name] = _spread(values)
     out["diagnostics"] = diagnostics
+    out["schedules"] = sorted({job["schedule"] for job in jobs if job.get("schedule")})
     for breakdown in BREAKDOWNS:
         groups = set.intersection(*(set(job.get(breakdown, {})) for job in jobs))
         out[breakdown] = {
@@ -184,6 +199,9 @@ def _cell(entry: dict[str, Any] | None, paper: float | None) -> str:
 
 def markdown(results: dict[str, Any]) -> str:
     lines = ["# Results", "", "Mean ± 95% CI half-width over seeds; the paper's number in parentheses.", ""]
+    schedules = sorted({s for result in results.values() for s in result.get("schedules", [])})
+    if schedules:
+        lines += ["Training schedules (optimiser steps × batch): " + "; ".join(schedules) + ".", ""]
     tabled = {row for rows in TABLES.values() for row in rows}
     others = tuple(row for row in results if row not in tabled)
     for title, rows in {**TABLES, **({"Other rows": others} if others else {})}.items():
@@ -220,7 +238,36 @@ def markdown(results: dict[str, Any]) -> str:
             cells = [_cell(results[row]["diagnostics"].get(name), None) for name in names]
             lines.append(f"| {row} | " + " | ".join(cells) + " |")
         lines.append("")
+    lines += _breakdown_tables(results)
+    lines += findings.markdown(results)
     return "\n".join(lines)
+
+
+BREAKDOWN_TITLES = {
+    "by_family": "GeoAcc by instruction family (val)",
+    "by_occlusion_cause": "GeoAcc by occlusion cause (val_occluded: what hides the target)",
+}
+
+
+def _breakdown_tables(results: dict[str, Any]) -> list[str]:
+    """One table per breakdown: a row per result row, a column per group (GeoAcc mean ± CI, and n)."""
+    lines = []
+    for breakdown, title in BREAKDOWN_TITLES.items():
+        rows = [row for row in results if results[row].get(breakdown)]
+        groups = sorted({group for row in rows for group in results[row][breakdown]})
+        if not groups:
+            continue
+        lines += [f"## {title}", "", "| row | " + " | ".join(groups) + " |", "|---|" + "---:|" * len(groups)]
+        for row in rows:
+            cells = []
+            for group in groups:
+                block = results[row][breakdown].get(group)
+                cells.append(
+                    "—" if block is None else f"{_cell(block['geo_acc_mean'], None)} (n={block['count']['mean']:.0f})"
+                )
+            lines.append(f"| {row} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
 
 
 def latex(results: dict[str, Any]) -> str:
