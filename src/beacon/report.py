@@ -229,7 +229,7 @@ def markdown(results: dict[str, Any]) -> str:
             "Counterfactual swap (landmark samples asked about another object), corrupted reference (the referring "
             "words replaced by an absent colour and category: the drop in GeoAcc), GeoAcc per instruction family, "
             "and the split's chance levels (a random object with the right relation — compare with landmark —, a "
-            "random traversable cell, straight ahead); [metrics](docs/metrics.md).",
+            "random traversable cell, straight ahead); definitions in docs/metrics.md.",
             "",
             "| row | " + " | ".join(names) + " |",
             "|---|" + "---:|" * len(names),
