@@ -6,9 +6,10 @@ Batch (dict): ``rgb`` uint8 (B, V, 3, H, W); ``depth`` float32 (B, V, H, W) (0 =
 from several processes are put back in order by it, and padding duplicates dropped); ``invalid_depth`` (int, the
 depth values :func:`beacon.data.validate.check_batch` zeroed); ``input_ids`` /
 ``attention_mask`` from the tokeniser when one is given; lists of str ``instruction``, ``stage1_answer``,
-``sample_id``, ``scene_id``, ``family``, ``relation``, ``occlusion_cause``; ``counterfactual`` a list of dicts
-(``instruction``, ``target_xy``, …: the same observation asked about another object) or None; ``corrupted`` a list
-of dicts (``instruction`` with the referring words replaced by an absent colour and category, ``reference``) or None;
+``sample_id``, ``scene_id``, ``family``, ``relation``; ``occlusion_cause`` (str, or None when a sample has none);
+``counterfactual`` a list of dicts (``instruction``, ``target_xy``, …: the same observation asked about another
+object) or None; ``corrupted`` a list of dicts (``instruction`` with the referring words replaced by an absent
+colour and category, ``reference``) or None;
 ``alternatives`` a list of (K, 2) agent-frame targets the relation gives for each referable object, or None.
 """
 
@@ -32,7 +33,7 @@ from beacon.data.store import MANIFEST, DatasetError, open_split, read_manifest
 from beacon.data.validate import check_batch
 
 TENSOR_KEYS = ("depth", "intrinsics", "cam_to_agent", "target_xy", "region_mask", "traversable")
-TEXT_KEYS = ("instruction", "stage1_answer", "sample_id", "scene_id", "family", "relation", "occlusion_cause")
+TEXT_KEYS = ("instruction", "stage1_answer", "sample_id", "scene_id", "family", "relation")
 Tokenize = Callable[[list[str]], dict[str, torch.Tensor]]
 
 
@@ -47,7 +48,7 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
         batch[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     for key in TEXT_KEYS:
         batch[key] = [s[key] for s in samples]
-    for key in ("counterfactual", "corrupted", "alternatives"):
+    for key in ("occlusion_cause", "counterfactual", "corrupted", "alternatives"):
         batch[key] = [s.get(key) for s in samples]
     batch = check_batch(batch)
     if tokenize is not None:
