@@ -33,7 +33,9 @@ def test_difference_with_an_exact_row_and_lower_is_better() -> None:
     assert findings.verdict(sir) == "unresolved"
     assert findings.verdict(findings.difference([5.0], [7.0])) == "reversed (one seed, no interval)"
     assert findings.verdict({"effect": -3.0, "ci95": [-4.0, -2.0]}) == "reversed"
-    assert findings.verdict({"effect": 0.5, "ci95": [-1.0, 2.0]}, no_difference=True) == "holds"
+    assert (
+        findings.verdict({"effect": 0.5, "ci95": [-1.0, 2.0]}, no_difference=True) == "holds (no difference detected)"
+    )
     assert findings.verdict({"effect": 3.0, "ci95": [2.0, 4.0]}, no_difference=True) == "does not hold"
 
 

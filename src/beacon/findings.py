@@ -5,7 +5,8 @@ paper's expected improvement of the first row over the second (higher accuracy, 
 the means over seeds with a Welch t 95% interval (a row with one seed, like a deterministic baseline, counts as
 exact). Verdicts: ``holds`` — the interval lies on the paper's side of 0; ``reversed`` — on the other side;
 ``unresolved`` — it contains 0 (more seeds, or the difference is small). A claim of no difference (the paper's
-"3D PE alone does not consistently help") holds while the interval contains 0.
+"3D PE alone does not consistently help") holds while the interval contains 0 — weak evidence when the interval
+is wide, which the table shows beside it.
 """
 
 from __future__ import annotations
@@ -108,7 +109,7 @@ def difference(better: list[float], worse: list[float], lower_is_better: bool = 
 def verdict(effect: dict[str, Any], no_difference: bool = False) -> str:
     low, high = effect["ci95"] if effect["ci95"] is not None else (effect["effect"], effect["effect"])
     if no_difference:
-        return "holds" if low <= 0.0 <= high else "does not hold"
+        return "holds (no difference detected)" if low <= 0.0 <= high else "does not hold"
     if effect["ci95"] is None:
         return "holds (one seed, no interval)" if effect["effect"] > 0 else "reversed (one seed, no interval)"
     return "holds" if low > 0.0 else "reversed" if high < 0.0 else "unresolved"
