@@ -19,7 +19,6 @@ import numpy as np
 from scipy import stats
 
 LOWER_IS_BETTER = ("sir",)
-LABELS = {"geo_acc_mean": "GeoAcc", "euc_acc_mean": "EucAcc", "sir": "SIR", "geo_acc_snap_mean": "GeoAcc_snap"}
 
 
 @dataclass(frozen=True)
@@ -132,6 +131,8 @@ def check(results: dict[str, Any]) -> list[dict[str, Any]]:
 
 def markdown(results: dict[str, Any]) -> list[str]:
     """The findings section of results.md."""
+    from beacon.report import LABELS  # the report imports this module; its metric labels are the one list
+
     lines = [
         "## The paper's findings on this benchmark",
         "",

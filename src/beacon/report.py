@@ -145,8 +145,12 @@ DIAGNOSTICS = {
 }
 
 
-#: Per-group blocks of every metrics.json kept in the results (the groups every seed has), with these metrics.
-BREAKDOWNS = ("by_family", "by_occlusion_cause")
+#: Per-group blocks of every metrics.json kept in the results (the groups every seed has), with these metrics,
+#: and the title of each one's table in results.md.
+BREAKDOWNS = {
+    "by_family": "GeoAcc by instruction family (val)",
+    "by_occlusion_cause": "GeoAcc by occlusion cause (val_occluded: what hides the target)",
+}
 BREAKDOWN_KEYS = ("geo_acc_mean", "euc_acc_mean", "sir", "count")
 
 
@@ -243,16 +247,10 @@ def markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-BREAKDOWN_TITLES = {
-    "by_family": "GeoAcc by instruction family (val)",
-    "by_occlusion_cause": "GeoAcc by occlusion cause (val_occluded: what hides the target)",
-}
-
-
 def _breakdown_tables(results: dict[str, Any]) -> list[str]:
     """One table per breakdown: a row per result row, a column per group (GeoAcc mean ± CI, and n)."""
     lines = []
-    for breakdown, title in BREAKDOWN_TITLES.items():
+    for breakdown, title in BREAKDOWNS.items():
         rows = [row for row in results if results[row].get(breakdown)]
         groups = sorted({group for row in rows for group in results[row][breakdown]})
         if not groups:
