@@ -1,0 +1,10 @@
+# Beyond the paper: the referred object(s) found by a softmax over the BEV cells, the target decoded in their
+# frame (offsets along / across the agent→referent direction), FiLM by [NAV]. See
+# src/beacon/models/fusion/referent.py; bev_channels, nav_dim, grid_* are filled in by the model builder.
+_target_: beacon.models.fusion.referent.ReferentFusion
+work_size: 32
+channels: 64
+referents: 2
+nav_channels: 16
+nav_start_size: 8
+dilations: [1, 2, 4, 1]

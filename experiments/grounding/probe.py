@@ -1,0 +1,248 @@
+"""Grounding probe: can the instruction-conditioned fusion ground landmark references when its inputs are easy?
+
+The full model has to learn three things at once from scratch: image features that say "red" and "sofa" in BEV,
+instruction states that say which object is meant, and the fusion that matches the two. This probe takes the
+first two away: F_BEV is the lifted raw colour of the views plus an obstacle and a coverage channel (computed once
+per observation, no learning), and the instruction is read by a small bidirectional transformer over word
+embeddings. Only a 3×3 conv stem on F_BEV, that text encoder and beacon's registered ``fusion=xattn``
+(:class:`~beacon.models.fusion.cross_attention.CrossAttentionFusion`) train, with ``loss=region_bce``. The score is
+beacon's GeoAcc on the val split, per family, beside the random-object chance level.
+
+If the probe grounds, the fusion and the data can; the full model's failure is then in what it feeds the fusion.
+
+    python experiments/grounding/probe.py --steps 1500              # colour + geometry in F_BEV
+    python experiments/grounding/probe.py --steps 1500 --no-colour  # geometry only: what no colour can reach
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from beacon.data.datamodule import collate
+from beacon.data.store import open_split
+from beacon.evaluate import corrupted_diagnostic, swap_diagnostic
+from beacon.geometry import BEVGrid, unproject_depth
+from beacon.metrics.chance import random_object
+from beacon.metrics.navigation import per_sample, summarise
+from beacon.models.bev.lift import lift_to_bev
+from beacon.models.fusion.cross_attention import CrossAttentionFusion
+from beacon.models.fusion.referent import ReferentFusion
+from beacon.models.heads.grid_argmax import argmax_xy
+from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
+
+#: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M, and
+#: whether any pixel landed there.
+CHANNELS = 5
+OBSTACLE_M = 0.3
+#: The registered fusion components the probe can train (``--fusion``).
+FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion}
+
+
+def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1) -> torch.Tensor:
+    """rgb, depth, intrinsics, cam_to_agent of a batch -> (B, 5, G, G) lifted colour, obstacle fraction, coverage,
+    from feature maps at ``stride`` (the pixels' mean over each stride × stride block; the tiny CNN's stride is 4)."""
+    rgb = batch["rgb"].float().flatten(0, 1) / 255.0  # (B·V, 3, H, W)
+    points = unproject_depth(batch["depth"].float(), batch["intrinsics"], batch["cam_to_agent"])
+    obstacle = (points[..., 2] > OBSTACLE_M).float().flatten(0, 1)[:, None]
+    features = torch.cat([rgb, obstacle], dim=1)
+    if stride > 1:
+        features = nn.functional.avg_pool2d(features, stride)
+    features = torch.cat([features, torch.ones_like(features[:, :1])], dim=1)
+    return lift_to_bev(features, batch["depth"], batch["intrinsics"], batch["cam_to_agent"], grid)
+
+
+def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: int) -> dict:
+    """Every sample of ``split`` with its observation's lifted features (each observation lifted once)."""
+    dataset = open_split(root, split)
+    count = len(dataset) if limit is None else min(limit, len(dataset))
+    bev, owner, samples, last = [], [], [], None
+    for index in tqdm(range(count), desc=f"lifting {split}", leave=False):
+        sample = dataset[index]
+        observation = dataset.locate(index)[0]
+        if observation != last:
+            bev.append(lift_observation_features(collate([sample]), grid, stride)[0].half())
+            last = observation
+        owner.append(len(bev) - 1)
+        samples.append(
+            {
+                k: sample[k]
+                for k in (
+                    "instruction",
+                    "target_xy",
+                    "family",
+                    "relation",
+                    "alternatives",
+                    "counterfactual",
+                    "corrupted",
+                )
+            }
+        )
+        samples[-1]["region_mask"] = torch.from_numpy(sample["region_mask"])
+        samples[-1]["traversable"] = torch.from_numpy(sample["traversable"])
+    return {"bev": torch.stack(bev), "owner": torch.tensor(owner), "samples": samples}
+
+
+class TextEncoder(nn.Module):
+    """Word embeddings + a bidirectional transformer; the [NAV] token's state is the summary.
+    ids (B, T) -> nav (B, D), hidden (B, T, D), mask (B, T) bool."""
+
+    def __init__(self, vocabulary: int, width: int = 128, layers: int = 2, heads: int = 4) -> None:
+        super().__init__()
+        self.embed = nn.Embedding(vocabulary, width)
+        self.position = nn.Embedding(64, width)
+        layer = nn.TransformerEncoderLayer(width, heads, 2 * width, dropout=0.0, batch_first=True)
+        self.encoder = nn.TransformerEncoder(layer, layers)
+
+    def forward(self, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
+        x = self.embed(ids) + self.position(torch.arange(ids.shape[1]))[None]
+        hidden = self.encoder(x, src_key_padding_mask=~mask)
+        return hidden[torch.arange(len(ids)), nav_index], hidden, mask
+
+
+class Probe(nn.Module):
+    """lifted F_BEV (B, 5, G, G) + instruction ids -> logits (B, G, G)."""
+
+    def __init__(
+        self, vocabulary: int, grid: BEVGrid, colour: bool, fusion: str, width: int = 128, bev_channels: int = 32
+    ):
+        super().__init__()
+        self.colour = colour
+        self.stem = nn.Sequential(
+            nn.Conv2d(CHANNELS, bev_channels, 3, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(bev_channels, bev_channels, 3, padding=1),
+        )
+        self.text = TextEncoder(vocabulary, width)
+        self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m)
+
+    def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
+        if not self.colour:
+            bev = torch.cat([torch.zeros_like(bev[:, :3]), bev[:, 3:]], dim=1)
+        nav, hidden, mask = self.text(ids, mask, nav_index)
+        return self.fusion(self.stem(bev), nav, hidden, mask)
+
+
+def tokenize(tokenizer, instructions: list[str]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    rows = [
+        tokenizer(t, add_special_tokens=False)["input_ids"] + [tokenizer.convert_tokens_to_ids(NAV_TOKEN)]
+        for t in instructions
+    ]
+    length = max(len(r) for r in rows)
+    ids = torch.tensor([r + [tokenizer.pad_token_id] * (length - len(r)) for r in rows])
+    mask = torch.tensor([[True] * len(r) + [False] * (length - len(r)) for r in rows])
+    return ids, mask, torch.tensor([len(r) - 1 for r in rows])
+
+
+def batch_of(data: dict, rows: list[int], tokenizer, instructions: list[str] | None = None):
+    samples = [data["samples"][r] for r in rows]
+    ids, mask, nav = tokenize(tokenizer, instructions or [s["instruction"] for s in samples])
+    bev = data["bev"][data["owner"][rows]].float()
+    return bev, ids, mask, nav, samples
+
+
+def predict(model: Probe, data: dict, tokenizer, grid: BEVGrid, probe: str | None = None) -> torch.Tensor:
+    """(N, 2) predictions on every sample; with ``probe`` ("counterfactual" / "corrupted") under that sample's
+    re-asked instruction instead (NaN rows for samples without one)."""
+    samples = data["samples"]
+    rows = [k for k, s in enumerate(samples) if probe is None or s[probe]]
+    pred = torch.full((len(samples), 2), float("nan"))
+    model.eval()
+    with torch.no_grad():
+        for start in range(0, len(rows), 64):
+            chunk = rows[start : start + 64]
+            words = None if probe is None else [samples[k][probe]["instruction"] for k in chunk]
+            bev, ids, mask, nav, _ = batch_of(data, chunk, tokenizer, words)
+            pred[chunk] = argmax_xy(model(bev, ids, mask, nav), grid).float()
+    model.train()
+    return pred
+
+
+def evaluate(model: Probe, data: dict, tokenizer, grid: BEVGrid) -> dict:
+    """GeoAcc (all and per family), random-object chance, follows_swap and the corrupted-reference drop."""
+    samples = data["samples"]
+    target = torch.tensor(np.stack([s["target_xy"] for s in samples]))
+    traversable = torch.stack([s["traversable"] for s in samples])
+    result = {
+        "pred": predict(model, data, tokenizer, grid),
+        "swap_pred": predict(model, data, tokenizer, grid, "counterfactual"),
+        "corrupted_pred": predict(model, data, tokenizer, grid, "corrupted"),
+        "swap_target": torch.tensor(
+            [s["counterfactual"]["target_xy"] if s["counterfactual"] else [float("nan")] * 2 for s in samples]
+        ),
+        "target": target,
+        "traversable": traversable,
+        "alternatives": [s["alternatives"] for s in samples],
+    }
+    hits = per_sample(result["pred"], target, traversable, grid)
+    families = np.array([s["family"] for s in samples])
+    out = {"all": summarise(hits)["geo_acc_mean"]}
+    for family in sorted(set(families)):
+        keep = families == family
+        out[family] = summarise({k: v[keep] for k, v in hits.items()})["geo_acc_mean"]
+    chance = random_object(result, grid)
+    out["random_object"] = chance["geo_acc_mean"] if chance else float("nan")
+    out["follows_swap"] = swap_diagnostic(result, grid).get("follows_swap", float("nan"))
+    out["corrupted_drop"] = corrupted_diagnostic(result, grid).get("drop", float("nan"))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--root", default="data/procedural")
+    parser.add_argument("--steps", type=int, default=1500)
+    parser.add_argument("--batch", type=int, default=32)
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--train-limit", type=int, default=None)
+    parser.add_argument("--fusion", choices=sorted(FUSIONS), default="xattn")
+    parser.add_argument("--families", nargs="+", default=None, help="train on these families only (val: all)")
+    parser.add_argument("--no-colour", action="store_true", help="zero the colour channels of F_BEV")
+    parser.add_argument("--stride", type=int, default=1, help="lift feature maps at this stride (tiny CNN: 4)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="write the scores as JSON here")
+    args = parser.parse_args()
+
+    torch.manual_seed(args.seed)
+    grid = BEVGrid(6.4, 0.2)
+    tokenizer = build_tokenizer()
+    train, val = (
+        load_split(args.root, "train", grid, args.train_limit, args.stride),
+        load_split(args.root, "val", grid, None, args.stride),
+    )
+    if args.families:
+        train["rows"] = [k for k, s in enumerate(train["samples"]) if s["family"] in args.families]
+    model = Probe(len(tokenizer), grid, colour=not args.no_colour, fusion=args.fusion)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
+    generator = torch.Generator().manual_seed(args.seed)
+    start, history = time.time(), []
+    for step in tqdm(range(args.steps), desc="probe"):
+        pool = train.get("rows", range(len(train["samples"])))
+        rows = [pool[k] for k in torch.randint(len(pool), (args.batch,), generator=generator).tolist()]
+        bev, ids, mask, nav, samples = batch_of(train, rows, tokenizer)
+        logits = model(bev, ids, mask, nav)
+        region = torch.stack([s["region_mask"] for s in samples]).float()
+        loss = nn.functional.binary_cross_entropy_with_logits(logits, region, pos_weight=torch.tensor(10.0))
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        schedule.step()
+        if (step + 1) % max(1, args.steps // 3) == 0 or step + 1 == args.steps:
+            history.append({"step": step + 1, "loss": float(loss), **evaluate(model, val, tokenizer, grid)})
+            tqdm.write(json.dumps({k: round(v, 2) for k, v in history[-1].items()}))
+    result = {"args": vars(args), "seconds": round(time.time() - start, 1), "history": history}
+    print(json.dumps(result["history"][-1]), f"{result['seconds']} s")
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()

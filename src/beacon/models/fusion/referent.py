@@ -1,0 +1,130 @@
+"""``fusion=referent``: find the referred object(s) on the BEV grid, then decode the target in their frame.
+
+Beyond the paper. A landmark instruction ("go behind the red sofa") names an object and a relation to it; the
+target is an offset from that object that depends on the relation and on the direction from the agent to the
+object. The ConvFuser and the cross-attention fusion have to learn both steps inside convolutions; on the
+embedded benchmark neither gets past what picking a random object would score (experiments/grounding/). This
+fusion makes the two steps explicit:
+
+1. F_BEV pooled to a coarser ``work_size`` grid plus five coordinate channels (x, y, r, cos θ, sin θ), a 1×1
+   convolution → cell features;
+2. ``referents`` reference vectors, each attention-pooled from the LayerNormed instruction token states (the
+   query of the pooling comes from [NAV]); each is matched against every cell by a dot product and a **softmax
+   over the cells** gives a distribution p_r over where the referent is, and its mean position μ_r (metres);
+3. for every cell and referent: p_r / max p_r, and the cell's offset from μ_r along the agent→μ_r direction and
+   across it, and its length (÷ extent) — so "behind", "left of" and "between" become fixed patterns in the
+   referents' frames;
+4. [cell features, coordinates, referent channels, NAV→BEV map] → 3×3 convolutions with ``dilations`` (the first
+   FiLM-modulated by [NAV]) → 1×1 → logits, upsampled bilinearly to G.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from beacon.geometry import BEVGrid
+from beacon.models.fusion.cross_attention import coordinate_channels
+from beacon.models.fusion.nav_to_bev import NavToBEV
+from beacon.registry import register
+
+#: Channels per referent: the normalised distribution, the offset along and across the agent→referent
+#: direction, and the offset's length.
+REFERENT_CHANNELS = 4
+
+
+@register("fusion", "referent")
+class ReferentFusion(nn.Module):
+    """bev (B, C, G, G), nav (B, D), hidden (B, T, D), hidden_mask (B, T) bool (instruction tokens and [NAV])
+    -> logits (B, G, G). ``locate`` returns the referent distributions and positions. See the module docstring."""
+
+    def __init__(
+        self,
+        bev_channels: int,
+        nav_dim: int,
+        grid_size: int,
+        grid_extent_m: float,
+        grid_cell_m: float,
+        work_size: int = 32,
+        channels: int = 64,
+        referents: int = 2,
+        nav_channels: int = 16,
+        nav_start_size: int = 8,
+        dilations: tuple[int, ...] = (1, 2, 4, 1),
+    ) -> None:
+        super().__init__()
+        if grid_size % work_size:
+            raise ValueError(f"work_size {work_size} must divide the grid size {grid_size}")
+        if referents < 1 or not dilations:
+            raise ValueError(f"need at least one referent and one decoder layer, got {referents}, {dilations}")
+        grid = BEVGrid(grid_extent_m, grid_cell_m)
+        self.grid_size, self.work_size, self.referents, self.extent = grid_size, work_size, referents, grid_extent_m
+        self.register_buffer("coords", coordinate_channels(grid, work_size), persistent=False)
+        centres = nn.functional.adaptive_avg_pool2d(grid.cell_centers().permute(2, 0, 1)[None], work_size)[0]
+        self.register_buffer("centres", centres.flatten(1).T.contiguous(), persistent=False)  # (S², 2) metres
+        self.cells = nn.Sequential(nn.Conv2d(bev_channels + 5, channels, 1), nn.GELU())
+        self.keys = nn.Conv2d(channels, channels, 1)
+        self.text_norm = nn.LayerNorm(nav_dim)
+        self.pool_queries = nn.Linear(nav_dim, referents * channels)
+        self.pool = nn.MultiheadAttention(channels, 1, kdim=nav_dim, vdim=nav_dim, batch_first=True)
+        self.reference = nn.Linear(channels, channels)
+        self.nav_to_bev = NavToBEV(nav_dim, work_size, nav_channels, nav_start_size)
+        width = channels + 5 + REFERENT_CHANNELS * referents + nav_channels
+        self.film = nn.Linear(nav_dim, 2 * channels)
+        self.layers = nn.ModuleList()
+        for dilation in dilations:
+            self.layers.append(
+                nn.Sequential(
+                    nn.Conv2d(width, channels, 3, padding=dilation, dilation=dilation, bias=False),
+                    nn.BatchNorm2d(channels),
+                )
+            )
+            width = channels
+        self.out = nn.Conv2d(channels, 1, 1)
+
+    def locate(
+        self, cells: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """cells (B, c, S, S) -> p (B, R, S²) distributions over the cells (each sums to 1), mu (B, R, 2) metres."""
+        batch, channels = cells.shape[:2]
+        text = self.text_norm(hidden)
+        queries = self.pool_queries(self.text_norm(nav)).view(batch, self.referents, channels)
+        pooled, _ = self.pool(queries, text, text, key_padding_mask=~hidden_mask.bool(), need_weights=False)
+        reference = self.reference(pooled)  # (B, R, c)
+        keys = self.keys(cells).flatten(2)  # (B, c, S²)
+        p = torch.softmax(reference @ keys / channels**0.5, dim=-1)
+        return p, p @ self.centres.to(p.dtype)
+
+    def referent_channels(self, p: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
+        """p (B, R, S²), mu (B, R, 2) -> (B, 4·R, S, S): per referent p / max p, the offset from mu along and
+        across the agent→mu direction, and its length, in units of the grid extent."""
+        batch, size = p.shape[0], self.work_size
+        peak = p / p.amax(dim=-1, keepdim=True).clamp_min(1e-12)
+        along_dir = mu / torch.linalg.vector_norm(mu, dim=-1, keepdim=True).clamp_min(1e-3)  # (B, R, 2)
+        across_dir = torch.stack([-along_dir[..., 1], along_dir[..., 0]], dim=-1)
+        offset = self.centres.to(mu.dtype)[None, None] - mu[:, :, None]  # (B, R, S², 2)
+        along = (offset * along_dir[:, :, None]).sum(-1) / self.extent
+        across = (offset * across_dir[:, :, None]).sum(-1) / self.extent
+        length = torch.linalg.vector_norm(offset, dim=-1) / self.extent
+        channels = torch.stack([peak, along, across, length], dim=2)  # (B, R, 4, S²)
+        return channels.reshape(batch, REFERENT_CHANNELS * self.referents, size, size)
+
+    def forward(
+        self, bev: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
+    ) -> torch.Tensor:
+        batch = bev.shape[0]
+        pooled = nn.functional.adaptive_avg_pool2d(bev, self.work_size)
+        coords = self.coords.to(pooled.dtype).expand(batch, -1, -1, -1)
+        cells = self.cells(torch.cat([pooled, coords], dim=1))
+        p, mu = self.locate(cells, nav, hidden, hidden_mask)
+        x = torch.cat([cells, coords, self.referent_channels(p, mu), self.nav_to_bev(nav)], dim=1)
+        scale, shift = self.film(self.text_norm(nav)).chunk(2, dim=-1)
+        for k, layer in enumerate(self.layers):
+            x = layer(x)
+            if k == 0:
+                x = x * (1 + scale[:, :, None, None]) + shift[:, :, None, None]
+            x = torch.relu(x)
+        logits = self.out(x)
+        if self.work_size != self.grid_size:
+            logits = nn.functional.interpolate(logits, size=self.grid_size, mode="bilinear", align_corners=False)
+        return logits[:, 0]

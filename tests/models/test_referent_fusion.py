@@ -1,0 +1,102 @@
+"""fusion=referent: a distribution over cells per referent, its mean position, and offsets in its frame."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from beacon.geometry import BEVGrid
+from beacon.models.fusion.referent import REFERENT_CHANNELS, ReferentFusion
+
+GRID = BEVGrid(6.4, 0.2)  # G = 64, worked at 32 and upsampled
+
+
+def _fusion() -> ReferentFusion:
+    torch.manual_seed(0)
+    return ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m).eval()
+
+
+def _inputs():
+    torch.manual_seed(1)
+    bev, nav, hidden = torch.randn(2, 8, 64, 64), torch.randn(2, 16), torch.randn(2, 6, 16)
+    mask = torch.tensor([[1, 1, 1, 1, 0, 0], [1, 1, 1, 1, 1, 1]], dtype=torch.bool)
+    return bev, nav, hidden, mask
+
+
+def _cells(fusion: ReferentFusion, bev: torch.Tensor) -> torch.Tensor:
+    pooled = torch.nn.functional.adaptive_avg_pool2d(bev, fusion.work_size)
+    return fusion.cells(torch.cat([pooled, fusion.coords.expand(len(bev), -1, -1, -1)], dim=1))
+
+
+def test_each_referent_is_a_distribution_over_the_cells_and_mu_its_mean_position() -> None:
+    fusion, (bev, nav, hidden, mask) = _fusion(), _inputs()
+    with torch.no_grad():
+        p, mu = fusion.locate(_cells(fusion, bev), nav, hidden, mask)
+    size = fusion.work_size
+    assert p.shape == (2, 2, size * size) and mu.shape == (2, 2, 2)
+    assert torch.allclose(p.sum(-1), torch.ones(2, 2), atol=1e-5) and (p >= 0).all()
+    # the mean position by a naive loop over the cells, each at its centre on the pooled grid
+    cell = 2 * GRID.extent_m / size
+    expected = torch.zeros(2, 2, 2)
+    for k in range(size * size):
+        i, j = divmod(k, size)
+        centre = torch.tensor([GRID.extent_m - (i + 0.5) * cell, GRID.extent_m - (j + 0.5) * cell])
+        expected += p[..., k, None] * centre
+    assert torch.allclose(mu, expected, atol=1e-4)
+
+
+def test_offsets_are_along_and_across_the_direction_to_the_referent() -> None:
+    fusion = _fusion()
+    size, extent = fusion.work_size, GRID.extent_m
+    cell = 2 * extent / size
+    # one referent 2 m straight ahead, one 2 m to the left (on cell centres of the 32-grid: x = 6.4 - (i + 0.5) · 0.4)
+    mu = torch.tensor([[[2.2, 0.2], [0.2, 2.2]]])
+    p = torch.full((1, 2, size * size), 1.0 / size**2)
+    channels = fusion.referent_channels(p, mu).view(1, 2, REFERENT_CHANNELS, size, size)
+
+    def at(x: float, y: float) -> tuple[int, int]:
+        return round((extent - x) / cell - 0.5), round((extent - y) / cell - 0.5)
+
+    norm = lambda v: torch.linalg.vector_norm(torch.tensor(v))  # noqa: E731
+    u = torch.tensor([2.2, 0.2]) / norm([2.2, 0.2])
+    i, j = at(3.0, 0.2)  # 0.8 m further out, on the ray to referent 0 but for its 0.2 m lateral offset
+    offset = torch.tensor([3.0 - 2.2, 0.0])
+    assert channels[0, 0, 1, i, j] == pytest.approx(float(offset @ u) / extent, abs=1e-5)
+    assert channels[0, 0, 2, i, j] == pytest.approx(float(offset @ torch.stack([-u[1], u[0]])) / extent, abs=1e-5)
+    assert channels[0, 0, 3, i, j] == pytest.approx(0.8 / extent, abs=1e-5)
+    # for the referent on the left, "along" points left and "across" points backwards (its left, seen from us)
+    i, j = at(0.2, 3.0)
+    assert channels[0, 1, 1, i, j] > 0.1 and abs(channels[0, 1, 2, i, j]) < 0.02
+    i, j = at(-0.6, 2.2)
+    assert channels[0, 1, 2, i, j] > 0.1 and abs(channels[0, 1, 1, i, j]) < 0.02
+    # a uniform distribution is flat after normalising by its peak
+    assert torch.allclose(channels[0, :, 0], torch.ones(2, size, size))
+
+
+def test_padded_token_states_change_nothing_and_an_instruction_token_changes_its_sample_only() -> None:
+    fusion, (bev, nav, hidden, mask) = _fusion(), _inputs()
+    padded, word = hidden.clone(), hidden.clone()
+    padded[0, 4:] = 100.0 * torch.randn(2, 16)
+    word[0, 1] = torch.randn(16)
+    with torch.no_grad():
+        before = fusion(bev, nav, hidden, mask)
+        assert before.shape == (2, 64, 64)
+        assert torch.allclose(before, fusion(bev, nav, padded, mask), atol=1e-5)
+        after = fusion(bev, nav, word, mask)
+    assert (after[0] - before[0]).abs().max() > 1e-4
+    assert torch.allclose(after[1], before[1], atol=1e-6)
+
+
+def test_the_loss_reaches_the_cell_keys_through_the_referent_positions() -> None:
+    fusion, (bev, nav, hidden, mask) = _fusion().train(), _inputs()
+    fusion(bev, nav, hidden, mask).sum().backward()
+    for name in ("keys.weight", "reference.weight", "pool_queries.weight", "film.weight"):
+        grad = dict(fusion.named_parameters())[name].grad
+        assert grad is not None and grad.abs().sum() > 0, name
+
+
+def test_bad_sizes_are_refused() -> None:
+    with pytest.raises(ValueError, match="must divide"):
+        ReferentFusion(8, 16, 64, 6.4, 0.2, work_size=24)
+    with pytest.raises(ValueError, match="at least one referent"):
+        ReferentFusion(8, 16, 64, 6.4, 0.2, referents=0)
