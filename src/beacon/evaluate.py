@@ -24,7 +24,7 @@ from torch.utils.data import DataLoader, Subset
 
 from beacon.baselines.reference import median_train_distance
 from beacon.data.datamodule import collate
-from beacon.data.store import MANIFEST, SplitDataset, read_manifest
+from beacon.data.store import SplitDataset, manifest_fingerprint, read_manifest
 from beacon.distributed import rank_and_world
 from beacon.geometry import BEVGrid
 from beacon.metrics.chance import chance_levels
@@ -54,7 +54,7 @@ def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = No
         "git_commit": commit,
         "config_hash": config_hash,
         "checkpoint_hash": _sha(checkpoint),
-        "data_manifest_hash": _sha(Path(data_root) / MANIFEST),
+        "data_manifest_hash": manifest_fingerprint(data_root),
         "protocol_version": PROTOCOL_VERSION,
     }
 

@@ -12,7 +12,7 @@ import pytest
 
 from beacon.data import DatasetError, open_split
 from beacon.data.build import scene_quotas
-from beacon.data.store import read_manifest
+from beacon.data.store import manifest_fingerprint, read_manifest
 from beacon.data.verify import verify
 from beacon.geometry import BEVGrid
 from tests.data.conftest import build_tiny
@@ -226,3 +226,16 @@ def test_a_split_declaring_pickle_is_refused(tmp_path, tiny_dataset) -> None:
     index_path.write_text(json.dumps(index))
     with pytest.raises(DatasetError, match="no pickle"):
         open_split(root, "train")
+
+
+def test_two_builds_of_one_config_share_a_fingerprint_that_any_content_change_breaks(tmp_path, tiny_dataset) -> None:
+    again = build_tiny(tmp_path / "again")
+    assert manifest_fingerprint(again) == manifest_fingerprint(tiny_dataset) is not None
+    manifest = json.loads((again / "manifest.json").read_text())
+    manifest["splits"]["val"]["build_seconds"] = 12345.0  # the build's timing is not content
+    (again / "manifest.json").write_text(json.dumps(manifest))
+    assert manifest_fingerprint(again) == manifest_fingerprint(tiny_dataset)
+    manifest["splits"]["val"]["chunks"][0]["sha256"] = "0" * 64
+    (again / "manifest.json").write_text(json.dumps(manifest))
+    assert manifest_fingerprint(again) != manifest_fingerprint(tiny_dataset)
+    assert manifest_fingerprint(tmp_path / "nothing") is None

@@ -49,6 +49,24 @@ def read_manifest(root: str | Path) -> dict[str, Any]:
     return json.loads(path.read_text())
 
 
+#: Per-split manifest fields that describe the build rather than the data, left out of the fingerprint: the
+#: build's timing, and the checksum of litdata's index.json, which records when it was written (``updated_at``).
+BUILD_ONLY_FIELDS = ("build_seconds", "index_sha256")
+
+
+def manifest_fingerprint(root: str | Path) -> str | None:
+    """16 hex digits naming a built dataset's content (None without a manifest): the hash of its manifest — config,
+    generator version, every chunk's sha256, every record — without :data:`BUILD_ONLY_FIELDS`, so two builds of
+    the same config (the build is deterministic) get the same fingerprint and any change of content another."""
+    if not (Path(root) / MANIFEST).is_file():
+        return None
+    manifest = read_manifest(root)
+    for info in manifest.get("splits", {}).values():
+        for field in BUILD_ONLY_FIELDS:
+            info.pop(field, None)
+    return hashlib.sha256(json.dumps(manifest, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def encode_item(observation_id: str, scene_id: str, constructed, rejected: dict[str, int]) -> dict[str, Any]:
     """One store item from a :class:`beacon.data.construction.ConstructedObservation`."""
     obs = constructed.observation
