@@ -1,0 +1,44 @@
+"""The grounding probe: its lifted inputs, and a short run end to end on the tiny dataset."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import torch
+
+from beacon.data.datamodule import collate
+from beacon.data.store import open_split
+from beacon.geometry import BEVGrid
+
+PROBE = Path(__file__).resolve().parents[2] / "experiments" / "grounding" / "probe.py"
+
+
+def test_lifted_colour_is_the_views_colour_and_coverage_marks_the_cells_points_reach(tiny_dataset) -> None:
+    from probe import lift_observation_features
+
+    grid = BEVGrid(6.4, 0.2)
+    batch = collate([open_split(tiny_dataset, "val")[0]])
+    batch["rgb"] = torch.zeros_like(batch["rgb"])
+    batch["rgb"][:, :, 0] = 255  # every view pure red
+    for stride in (1, 4):
+        lifted = lift_observation_features(batch, grid, stride)[0]
+        covered = lifted[4] > 0
+        assert covered.any() and torch.equal(lifted[4][covered], torch.ones(int(covered.sum())))
+        assert torch.allclose(lifted[0][covered], torch.ones(int(covered.sum())))
+        assert lifted[1:3][:, covered].abs().max() == 0 and lifted[:, ~covered].abs().max() == 0
+        assert ((lifted[3] >= 0) & (lifted[3] <= 1)).all()
+
+
+def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
+    out = tmp_path / "probe.json"
+    command = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--steps", "3", "--batch", "4"]
+    subprocess.run([*command, "--fusion", "referent", "--out", str(out)], check=True, capture_output=True)
+    result = json.loads(out.read_text())
+    assert result["args"]["fusion"] == "referent" and [h["step"] for h in result["history"]] == [1, 2, 3]
+    last = result["history"][-1]
+    for key in ("all", "random_object"):
+        assert 0.0 <= last[key] <= 100.0, key
+    assert set(last) >= {"loss", "all", "landmark", "follows_swap", "corrupted_drop"}
