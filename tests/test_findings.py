@@ -60,6 +60,9 @@ def test_check_reads_the_rows_it_needs() -> None:
     assert [c["verdict"] for c in checked["Finding 4"]] == ["holds", "holds"]
     text = markdown(results)
     assert "### Finding 2" in text and "| full beats vlm_point_head | val | GeoAcc | +10.00 |" in text
+    # make demo's two rows compare nothing the findings name: each says so instead of "0 of 0 claims hold"
+    demo = findings.markdown({"full": results["full"], "full_xattn": results["vlm_point_head"]})
+    assert demo.count(findings.NOT_CHECKED) == 4 and not any("claims hold" in line for line in demo)
 
 
 def test_collect_takes_scored_baselines(tmp_path) -> None:

@@ -129,6 +129,13 @@ def check(results: dict[str, Any]) -> list[dict[str, Any]]:
     return checked
 
 
+#: What a finding says when none of the rows its claims compare is among the results (e.g. make demo's two rows).
+NOT_CHECKED = (
+    "Not checked: none of the row pairs its claims compare was run here "
+    "(experiments/ablation_table/sweep.sh runs them all)."
+)
+
+
 def markdown(results: dict[str, Any]) -> list[str]:
     """The findings section of results.md."""
     from beacon.report import LABELS  # the report imports this module; its metric labels are the one list
@@ -142,10 +149,11 @@ def markdown(results: dict[str, Any]) -> list[str]:
         "",
     ]
     for finding in check(results):
+        if not finding["claims"]:
+            lines += [f"### {finding['title']}", "", NOT_CHECKED, ""]
+            continue
         held = sum(row["verdict"].startswith("holds") for row in finding["claims"])
         lines += [f"### {finding['title']}", "", f"{held} of {len(finding['claims'])} claims hold.", ""]
-        if not finding["claims"]:
-            continue
         lines += ["| claim | subset | metric | effect | 95% interval | verdict |", "|---|---|---|---:|---|---|"]
         for row in finding["claims"]:
             claim = row["claim"]
