@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from beacon.data.datamodule import collate
 from beacon.data.store import open_split
-from beacon.evaluate import corrupted_diagnostic, swap_diagnostic
+from beacon.evaluate import _breakdown, corrupted_diagnostic, swap_diagnostic
 from beacon.geometry import BEVGrid, unproject_depth
 from beacon.metrics.chance import random_object
 from beacon.metrics.navigation import per_sample, summarise
@@ -182,11 +182,9 @@ def evaluate(model: Probe, data: dict, tokenizer, grid: BEVGrid) -> dict:
         "alternatives": [s["alternatives"] for s in samples],
     }
     hits = per_sample(result["pred"], target, traversable, grid)
-    families = np.array([s["family"] for s in samples])
     out = {"all": summarise(hits)["geo_acc_mean"]}
-    for family in sorted(set(families)):
-        keep = families == family
-        out[family] = summarise({k: v[keep] for k, v in hits.items()})["geo_acc_mean"]
+    for family, block in _breakdown(hits, [s["family"] for s in samples]).items():
+        out[family] = block["geo_acc_mean"]
     chance = random_object(result, grid)
     out["random_object"] = chance["geo_acc_mean"] if chance else float("nan")
     out["follows_swap"] = swap_diagnostic(result, grid).get("follows_swap", float("nan"))

@@ -23,15 +23,10 @@ def _inputs():
     return bev, nav, hidden, mask
 
 
-def _cells(fusion: ReferentFusion, bev: torch.Tensor) -> torch.Tensor:
-    pooled = torch.nn.functional.adaptive_avg_pool2d(bev, fusion.work_size)
-    return fusion.cells(torch.cat([pooled, fusion.coords.expand(len(bev), -1, -1, -1)], dim=1))
-
-
 def test_each_referent_is_a_distribution_over_the_cells_and_mu_its_mean_position() -> None:
     fusion, (bev, nav, hidden, mask) = _fusion(), _inputs()
     with torch.no_grad():
-        p, mu = fusion.locate(_cells(fusion, bev), nav, hidden, mask)
+        p, mu = fusion.locate(fusion.encode_cells(bev), nav, hidden, mask)
     size = fusion.work_size
     assert p.shape == (2, 2, size * size) and mu.shape == (2, 2, 2)
     assert torch.allclose(p.sum(-1), torch.ones(2, 2), atol=1e-5) and (p >= 0).all()

@@ -59,9 +59,10 @@ class ReferentFusion(nn.Module):
             raise ValueError(f"need at least one referent and one decoder layer, got {referents}, {dilations}")
         grid = BEVGrid(grid_extent_m, grid_cell_m)
         self.grid_size, self.work_size, self.referents, self.extent = grid_size, work_size, referents, grid_extent_m
-        self.register_buffer("coords", coordinate_channels(grid, work_size), persistent=False)
-        centres = nn.functional.adaptive_avg_pool2d(grid.cell_centers().permute(2, 0, 1)[None], work_size)[0]
-        self.register_buffer("centres", centres.flatten(1).T.contiguous(), persistent=False)  # (S², 2) metres
+        coords = coordinate_channels(grid, work_size)
+        self.register_buffer("coords", coords, persistent=False)
+        # the working cells' centres in metres, (S², 2): the first two coordinate channels times the extent
+        self.register_buffer("centres", (coords[:2] * grid_extent_m).flatten(1).T.contiguous(), persistent=False)
         self.cells = nn.Sequential(nn.Conv2d(bev_channels + 5, channels, 1), nn.GELU())
         self.keys = nn.Conv2d(channels, channels, 1)
         self.text_norm = nn.LayerNorm(nav_dim)
@@ -81,6 +82,11 @@ class ReferentFusion(nn.Module):
             )
             width = channels
         self.out = nn.Conv2d(channels, 1, 1)
+
+    def encode_cells(self, bev: torch.Tensor) -> torch.Tensor:
+        """F_BEV (B, C, G, G) -> cell features (B, c, S, S): pooled to the working grid, coordinates appended, 1×1."""
+        pooled = nn.functional.adaptive_avg_pool2d(bev, self.work_size)
+        return self.cells(torch.cat([pooled, self.coords.to(pooled.dtype).expand(len(bev), -1, -1, -1)], dim=1))
 
     def locate(
         self, cells: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
@@ -112,10 +118,8 @@ class ReferentFusion(nn.Module):
     def forward(
         self, bev: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
     ) -> torch.Tensor:
-        batch = bev.shape[0]
-        pooled = nn.functional.adaptive_avg_pool2d(bev, self.work_size)
-        coords = self.coords.to(pooled.dtype).expand(batch, -1, -1, -1)
-        cells = self.cells(torch.cat([pooled, coords], dim=1))
+        cells = self.encode_cells(bev)
+        coords = self.coords.to(cells.dtype).expand(len(bev), -1, -1, -1)
         p, mu = self.locate(cells, nav, hidden, hidden_mask)
         x = torch.cat([cells, coords, self.referent_channels(p, mu), self.nav_to_bev(nav)], dim=1)
         scale, shift = self.film(self.text_norm(nav)).chunk(2, dim=-1)
