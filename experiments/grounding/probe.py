@@ -36,6 +36,9 @@ from beacon.models.bev.lift import lift_to_bev
 from beacon.models.fusion.cross_attention import CrossAttentionFusion
 from beacon.models.fusion.referent import ReferentFusion
 from beacon.models.heads.grid_argmax import argmax_xy
+from beacon.models.kinds import FusionOutput, HeadOutput
+from beacon.models.losses.referent import located_share, located_xy
+from beacon.models.losses.region_bce import RegionBCELoss
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 
 #: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M, and
@@ -82,6 +85,7 @@ def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: 
                     "alternatives",
                     "counterfactual",
                     "corrupted",
+                    "referred_xy",
                 )
             }
         )
@@ -108,7 +112,7 @@ class TextEncoder(nn.Module):
 
 
 class Probe(nn.Module):
-    """lifted F_BEV (B, 5, G, G) + instruction ids -> logits (B, G, G)."""
+    """lifted F_BEV (B, 5, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the fusion's referent)."""
 
     def __init__(
         self, vocabulary: int, grid: BEVGrid, colour: bool, fusion: str, width: int = 128, bev_channels: int = 32
@@ -127,7 +131,10 @@ class Probe(nn.Module):
         if not self.colour:
             bev = torch.cat([torch.zeros_like(bev[:, :3]), bev[:, 3:]], dim=1)
         nav, hidden, mask = self.text(ids, mask, nav_index)
-        return self.fusion(self.stem(bev), nav, hidden, mask)
+        fused = self.fusion(self.stem(bev), nav, hidden, mask)
+        if isinstance(fused, FusionOutput):
+            return HeadOutput("heatmap", logits=fused.logits, referent=fused.referent)
+        return HeadOutput("heatmap", logits=fused)
 
 
 def tokenize(tokenizer, instructions: list[str]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -148,32 +155,41 @@ def batch_of(data: dict, rows: list[int], tokenizer, instructions: list[str] | N
     return bev, ids, mask, nav, samples
 
 
-def predict(model: Probe, data: dict, tokenizer, grid: BEVGrid, probe: str | None = None) -> torch.Tensor:
-    """(N, 2) predictions on every sample; with ``probe`` ("counterfactual" / "corrupted") under that sample's
-    re-asked instruction instead (NaN rows for samples without one)."""
+def predict(
+    model: Probe, data: dict, tokenizer, grid: BEVGrid, probe: str | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(N, 2) predictions on every sample and (N, 2) where the fusion locates referent slot 0 (NaN without a
+    referent); with ``probe`` ("counterfactual" / "corrupted") under that sample's re-asked instruction instead
+    (NaN rows for samples without one)."""
     samples = data["samples"]
     rows = [k for k, s in enumerate(samples) if probe is None or s[probe]]
     pred = torch.full((len(samples), 2), float("nan"))
+    located = torch.full((len(samples), 2), float("nan"))
     model.eval()
     with torch.no_grad():
         for start in range(0, len(rows), 64):
             chunk = rows[start : start + 64]
             words = None if probe is None else [samples[k][probe]["instruction"] for k in chunk]
             bev, ids, mask, nav, _ = batch_of(data, chunk, tokenizer, words)
-            pred[chunk] = argmax_xy(model(bev, ids, mask, nav), grid).float()
+            output = model(bev, ids, mask, nav)
+            pred[chunk] = argmax_xy(output.logits, grid).float()
+            if output.referent is not None:
+                located[chunk] = located_xy(output.referent)[:, 0].float()
     model.train()
-    return pred
+    return pred, located
 
 
 def evaluate(model: Probe, data: dict, tokenizer, grid: BEVGrid) -> dict:
-    """GeoAcc (all and per family), random-object chance, follows_swap and the corrupted-reference drop."""
+    """GeoAcc (all and per family), random-object chance, follows_swap, the corrupted-reference drop and, for a
+    fusion with a referent, ``located_1m``: how often its slot 0 lies within 1 m of the first referred object."""
     samples = data["samples"]
     target = torch.tensor(np.stack([s["target_xy"] for s in samples]))
     traversable = torch.stack([s["traversable"] for s in samples])
+    pred, located = predict(model, data, tokenizer, grid)
     result = {
-        "pred": predict(model, data, tokenizer, grid),
-        "swap_pred": predict(model, data, tokenizer, grid, "counterfactual"),
-        "corrupted_pred": predict(model, data, tokenizer, grid, "corrupted"),
+        "pred": pred,
+        "swap_pred": predict(model, data, tokenizer, grid, "counterfactual")[0],
+        "corrupted_pred": predict(model, data, tokenizer, grid, "corrupted")[0],
         "swap_target": torch.tensor(
             [s["counterfactual"]["target_xy"] if s["counterfactual"] else [float("nan")] * 2 for s in samples]
         ),
@@ -189,6 +205,8 @@ def evaluate(model: Probe, data: dict, tokenizer, grid: BEVGrid) -> dict:
     out["random_object"] = chance["geo_acc_mean"] if chance else float("nan")
     out["follows_swap"] = swap_diagnostic(result, grid).get("follows_swap", float("nan"))
     out["corrupted_drop"] = corrupted_diagnostic(result, grid).get("drop", float("nan"))
+    if not located.isnan().all():
+        out["located_1m"] = located_share(located, [s["referred_xy"] for s in samples], 1.0)
     return out
 
 
@@ -203,6 +221,9 @@ def main() -> None:
     parser.add_argument("--families", nargs="+", default=None, help="train on these families only (val: all)")
     parser.add_argument("--no-colour", action="store_true", help="zero the colour channels of F_BEV")
     parser.add_argument("--stride", type=int, default=1, help="lift feature maps at this stride (tiny CNN: 4)")
+    parser.add_argument(
+        "--referent-weight", type=float, default=0.0, help="supervise fusion=referent's referent (loss.referent_weight)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="write the scores as JSON here")
     args = parser.parse_args()
@@ -217,6 +238,7 @@ def main() -> None:
     if args.families:
         train["rows"] = [k for k, s in enumerate(train["samples"]) if s["family"] in args.families]
     model = Probe(len(tokenizer), grid, colour=not args.no_colour, fusion=args.fusion)
+    criterion = RegionBCELoss(pos_weight=10.0, referent_weight=args.referent_weight, grid_extent_m=grid.extent_m)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
     generator = torch.Generator().manual_seed(args.seed)
@@ -225,9 +247,10 @@ def main() -> None:
         pool = train.get("rows", range(len(train["samples"])))
         rows = [pool[k] for k in torch.randint(len(pool), (args.batch,), generator=generator).tolist()]
         bev, ids, mask, nav, samples = batch_of(train, rows, tokenizer)
-        logits = model(bev, ids, mask, nav)
-        region = torch.stack([s["region_mask"] for s in samples]).float()
-        loss = nn.functional.binary_cross_entropy_with_logits(logits, region, pos_weight=torch.tensor(10.0))
+        region = torch.stack([s["region_mask"] for s in samples])
+        loss = criterion(
+            model(bev, ids, mask, nav), {"region_mask": region, "referred_xy": [s["referred_xy"] for s in samples]}
+        )
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()

@@ -74,6 +74,7 @@ TABLES = {
         "vlm_point_head",
         "full",
         "full_xattn",
+        "full_referent",
     ),
     "Table II — Ego-Aligned VLM and BEV-space ablations": (
         "no_stage1_no_3dpe",

@@ -138,10 +138,13 @@ def test_incompatible_combinations_are_refused() -> None:
 
 
 @pytest.fixture(scope="module")
-def real_batch(tmp_path_factory) -> dict:
-    root = build_tiny(tmp_path_factory.mktemp("model_data") / "data")
-    dataset = open_split(Path(root), "train")
-    return collate([dataset[i] for i in range(4)])
+def tiny_train(tmp_path_factory):
+    return open_split(Path(build_tiny(tmp_path_factory.mktemp("model_data") / "data")), "train")
+
+
+@pytest.fixture(scope="module")
+def real_batch(tiny_train) -> dict:
+    return collate([tiny_train[i] for i in range(4)])
 
 
 @pytest.mark.parametrize("ablation", ["none", "no_bev_output", "no_bev"])
@@ -168,3 +171,23 @@ def test_full_xattn_is_full_with_the_instruction_conditioned_fusion_only() -> No
     long = compose(["experiment=full_xattn_long"])
     assert long.model == compose(["experiment=full_xattn"]).model
     assert (long.optim.stage2.max_steps, long.optim.stage2.batch_size) == (1600, 16)
+
+
+def test_full_referent_supervises_the_referent_of_fusion_referent_on_a_real_batch(tiny_train) -> None:
+    full, referent = report("experiment=full"), report("experiment=full_referent")
+    changed = {k for k in _names(full) if _names(full)[k] != _names(referent)[k]}
+    assert changed == {"fusion"} and _names(referent)["fusion"] == "referent"
+    torch.manual_seed(0)
+    model = build_model(compose(["experiment=full_referent"]).model, GRID)
+    assert model.loss.referent_weight == 1.0
+    landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:2]
+    real_batch = collate([tiny_train[k] for k in [*landmarks, 0, 1]])
+    assert len(landmarks) == 2 and all(len(xy) >= 1 for xy in real_batch["referred_xy"][:2])
+    output = model(real_batch)
+    assert output.head.referent is not None
+    with_referent = model.loss(output.head, real_batch)
+    model.loss.referent_weight = 0.0
+    region_only = model.loss(output.head, real_batch)
+    assert with_referent > region_only  # a cross-entropy is positive
+    with_referent.backward()
+    assert model.head.fusion.keys.weight.grad.abs().sum() > 0

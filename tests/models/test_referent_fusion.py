@@ -26,8 +26,9 @@ def _inputs():
 def test_each_referent_is_a_distribution_over_the_cells_and_mu_its_mean_position() -> None:
     fusion, (bev, nav, hidden, mask) = _fusion(), _inputs()
     with torch.no_grad():
-        p, mu = fusion.locate(fusion.encode_cells(bev), nav, hidden, mask)
-    size = fusion.work_size
+        log_p, mu = fusion.locate(fusion.encode_cells(bev), nav, hidden, mask)
+        referent = fusion(bev, nav, hidden, mask).referent
+    p, size = log_p.exp(), fusion.work_size
     assert p.shape == (2, 2, size * size) and mu.shape == (2, 2, 2)
     assert torch.allclose(p.sum(-1), torch.ones(2, 2), atol=1e-5) and (p >= 0).all()
     # the mean position by a naive loop over the cells, each at its centre on the pooled grid
@@ -37,7 +38,9 @@ def test_each_referent_is_a_distribution_over_the_cells_and_mu_its_mean_position
         i, j = divmod(k, size)
         centre = torch.tensor([GRID.extent_m - (i + 0.5) * cell, GRID.extent_m - (j + 0.5) * cell])
         expected += p[..., k, None] * centre
+        assert torch.allclose(referent.cells[k], centre)  # the output names each cell's centre the same way
     assert torch.allclose(mu, expected, atol=1e-4)
+    assert torch.allclose(referent.log_p, log_p)
 
 
 def test_offsets_are_along_and_across_the_direction_to_the_referent() -> None:
@@ -74,17 +77,17 @@ def test_padded_token_states_change_nothing_and_an_instruction_token_changes_its
     padded[0, 4:] = 100.0 * torch.randn(2, 16)
     word[0, 1] = torch.randn(16)
     with torch.no_grad():
-        before = fusion(bev, nav, hidden, mask)
+        before = fusion(bev, nav, hidden, mask).logits
         assert before.shape == (2, 64, 64)
-        assert torch.allclose(before, fusion(bev, nav, padded, mask), atol=1e-5)
-        after = fusion(bev, nav, word, mask)
+        assert torch.allclose(before, fusion(bev, nav, padded, mask).logits, atol=1e-5)
+        after = fusion(bev, nav, word, mask).logits
     assert (after[0] - before[0]).abs().max() > 1e-4
     assert torch.allclose(after[1], before[1], atol=1e-6)
 
 
 def test_the_loss_reaches_the_cell_keys_through_the_referent_positions() -> None:
     fusion, (bev, nav, hidden, mask) = _fusion().train(), _inputs()
-    fusion(bev, nav, hidden, mask).sum().backward()
+    fusion(bev, nav, hidden, mask).logits.sum().backward()
     for name in ("keys.weight", "reference.weight", "pool_queries.weight", "film.weight"):
         grad = dict(fusion.named_parameters())[name].grad
         assert grad is not None and grad.abs().sum() > 0, name

@@ -138,6 +138,17 @@ def test_landmark_probes_name_an_absent_object_and_list_every_objects_target() -
         alternatives = np.array(episode.meta["alternatives"])
         assert alternatives.ndim == 2 and alternatives.shape[1] == 2
         assert np.linalg.norm(alternatives - np.array(episode.target_xy), axis=1).min() < 1e-9
+        # The referred objects' centres are the named objects' footprint centres (one per name; the swap's too).
+        for meta in (episode.meta, episode.meta["counterfactual"]):
+            assert len(meta["referred_xy"]) == len(meta["referred"])
+            for name, xy in zip(meta["referred"], meta["referred_xy"], strict=True):
+                assert any(np.allclose(xy, o.center) for o in scene.objects if o.name == name)
+        if episode.meta["relation"] in ("behind", "past"):
+            # behind / past the object: the target is further out than the object, on the far side of it
+            start = np.array([episode.start.x, episode.start.y])
+            to_object = np.array(episode.meta["referred_xy"][0]) - start
+            to_target = np.array(episode.target_xy) - start
+            assert to_target @ to_object > to_object @ to_object
 
 
 def test_traversable_map_matches_clearance() -> None:

@@ -109,6 +109,13 @@ def _to_reference(points: np.ndarray, pose: Pose, reference: Pose) -> np.ndarray
     return reference.world_to_agent(pose.agent_to_world(points))
 
 
+def _to_agent(start: Pose, points: list | None) -> list[list[float]] | None:
+    """World-frame [[x, y], ...] (or None) -> the same points in the start pose's agent frame."""
+    if points is None:
+        return None
+    return start.world_to_agent(np.asarray(points, dtype=np.float64).reshape(-1, 2)).tolist()
+
+
 def traversability_estimate(
     views: list[tuple[Observation, Pose]], reference: Pose, config: ConstructionConfig
 ) -> np.ndarray:
@@ -242,6 +249,7 @@ def construct_observation(
             counterfactual = {
                 **counterfactual,
                 "target_xy": swapped.tolist(),
+                "referred_xy": _to_agent(start, counterfactual.get("referred_xy")),
                 "stage1_answer": answer(swapped, config.d_range_m),
             }
         alternatives = episode.meta.get("alternatives")
@@ -259,6 +267,7 @@ def construct_observation(
                 "relation": episode.meta.get("relation", "unknown"),
                 "template_id": episode.meta.get("template_id", ""),
                 "referred": episode.meta.get("referred", []),
+                "referred_xy": _to_agent(start, episode.meta.get("referred_xy")),
                 "counterfactual": counterfactual,
                 "corrupted": episode.meta.get("corrupted"),
                 "alternatives": alternatives,

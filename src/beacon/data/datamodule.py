@@ -11,6 +11,8 @@ depth values :func:`beacon.data.validate.check_batch` zeroed); ``input_ids`` /
 object) or None; ``corrupted`` a list of dicts (``instruction`` with the referring words replaced by an absent
 colour and category, ``reference``) or None;
 ``alternatives`` a list of (K, 2) agent-frame targets the relation gives for each referable object, or None.
+``referred_xy`` a list of (R, 2) agent-frame footprint centres of the objects a landmark instruction names (R = 1,
+or 2 for "between"); [] for the other families, None in datasets older than generator ``procedural-5``.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
         batch[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     for key in TEXT_KEYS:
         batch[key] = [s[key] for s in samples]
-    for key in ("occlusion_cause", "counterfactual", "corrupted", "alternatives"):
+    for key in ("occlusion_cause", "counterfactual", "corrupted", "alternatives", "referred_xy"):
         batch[key] = [s.get(key) for s in samples]
     batch = check_batch(batch)
     if tokenize is not None:

@@ -190,6 +190,7 @@ class SplitDataset(Sequence):
             "counterfactual": record["counterfactual"],
             "corrupted": record.get("corrupted"),
             "alternatives": record.get("alternatives"),
+            "referred_xy": record.get("referred_xy"),
             "pedestrians_xy": np.asarray(item["meta"]["pedestrians_xy"], dtype=np.float32).reshape(-1, 2),
         }
 

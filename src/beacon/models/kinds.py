@@ -88,23 +88,44 @@ class Gate(Protocol):
     ) -> torch.Tensor: ...
 
 
+@dataclass
+class Referent:
+    """Where a fusion locates the objects an instruction names: ``log_p`` (B, R, S²) log-distributions over its
+    S × S working cells (one per referent slot, each summing to 1), ``cells`` (S², 2) those cells' centres in
+    agent-frame metres."""
+
+    log_p: torch.Tensor
+    cells: torch.Tensor
+
+
+@dataclass
+class FusionOutput:
+    """A fusion's logits (B, G, G) with what it located on the way (``referent``), for losses that supervise it."""
+
+    logits: torch.Tensor
+    referent: Referent | None = None
+
+
 @runtime_checkable
 class Fusion(Protocol):
     """The post-fusion decoder: F_BEV (B, C, G, G) and F_NAV (B, D), with the VLM's final hidden states (B, T, D)
-    and their mask (B, T) for instruction-conditioned variants -> one logit per cell (B, G, G)."""
+    and their mask (B, T) for instruction-conditioned variants -> one logit per cell (B, G, G), or a
+    :class:`FusionOutput` holding them."""
 
     def __call__(
         self, bev: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
-    ) -> torch.Tensor: ...
+    ) -> torch.Tensor | FusionOutput: ...
 
 
 @dataclass
 class HeadOutput:
-    """What a head predicts: a heatmap (``logits`` (B, G, G)) or a point (``xy`` (B, 2) agent-frame metres)."""
+    """What a head predicts: a heatmap (``logits`` (B, G, G)) or a point (``xy`` (B, 2) agent-frame metres);
+    ``referent`` when the fusion located the referred objects (:class:`Referent`)."""
 
     kind: str
     logits: torch.Tensor | None = None
     xy: torch.Tensor | None = None
+    referent: Referent | None = None
 
 
 @runtime_checkable

@@ -26,6 +26,7 @@ from torch import nn
 from beacon.geometry import BEVGrid
 from beacon.models.fusion.cross_attention import coordinate_channels
 from beacon.models.fusion.nav_to_bev import NavToBEV
+from beacon.models.kinds import FusionOutput, Referent
 from beacon.registry import register
 
 #: Channels per referent: the normalised distribution, the offset along and across the agent→referent
@@ -36,7 +37,8 @@ REFERENT_CHANNELS = 4
 @register("fusion", "referent")
 class ReferentFusion(nn.Module):
     """bev (B, C, G, G), nav (B, D), hidden (B, T, D), hidden_mask (B, T) bool (instruction tokens and [NAV])
-    -> logits (B, G, G). ``locate`` returns the referent distributions and positions. See the module docstring."""
+    -> :class:`FusionOutput` (logits (B, G, G) and the :class:`Referent` distributions, which ``loss.referent_weight``
+    can supervise). ``locate`` returns the referent distributions and positions. See the module docstring."""
 
     def __init__(
         self,
@@ -91,15 +93,15 @@ class ReferentFusion(nn.Module):
     def locate(
         self, cells: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """cells (B, c, S, S) -> p (B, R, S²) distributions over the cells (each sums to 1), mu (B, R, 2) metres."""
+        """cells (B, c, S, S) -> log_p (B, R, S²) log-distributions over the cells, mu (B, R, 2) metres."""
         batch, channels = cells.shape[:2]
         text = self.text_norm(hidden)
         queries = self.pool_queries(self.text_norm(nav)).view(batch, self.referents, channels)
         pooled, _ = self.pool(queries, text, text, key_padding_mask=~hidden_mask.bool(), need_weights=False)
         reference = self.reference(pooled)  # (B, R, c)
         keys = self.keys(cells).flatten(2)  # (B, c, S²)
-        p = torch.softmax(reference @ keys / channels**0.5, dim=-1)
-        return p, p @ self.centres.to(p.dtype)
+        log_p = torch.log_softmax(reference @ keys / channels**0.5, dim=-1)
+        return log_p, log_p.exp() @ self.centres.to(log_p.dtype)
 
     def referent_channels(self, p: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
         """p (B, R, S²), mu (B, R, 2) -> (B, 4·R, S, S): per referent p / max p, the offset from mu along and
@@ -117,11 +119,11 @@ class ReferentFusion(nn.Module):
 
     def forward(
         self, bev: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
-    ) -> torch.Tensor:
+    ) -> FusionOutput:
         cells = self.encode_cells(bev)
         coords = self.coords.to(cells.dtype).expand(len(bev), -1, -1, -1)
-        p, mu = self.locate(cells, nav, hidden, hidden_mask)
-        x = torch.cat([cells, coords, self.referent_channels(p, mu), self.nav_to_bev(nav)], dim=1)
+        log_p, mu = self.locate(cells, nav, hidden, hidden_mask)
+        x = torch.cat([cells, coords, self.referent_channels(log_p.exp(), mu), self.nav_to_bev(nav)], dim=1)
         scale, shift = self.film(self.text_norm(nav)).chunk(2, dim=-1)
         for k, layer in enumerate(self.layers):
             x = layer(x)
@@ -131,4 +133,4 @@ class ReferentFusion(nn.Module):
         logits = self.out(x)
         if self.work_size != self.grid_size:
             logits = nn.functional.interpolate(logits, size=self.grid_size, mode="bilinear", align_corners=False)
-        return logits[:, 0]
+        return FusionOutput(logits[:, 0], Referent(log_p, self.centres))

@@ -7,7 +7,7 @@ from torch import nn
 
 from beacon.geometry import BEVGrid
 from beacon.models.heads.grid_argmax import argmax_xy
-from beacon.models.kinds import HeadOutput
+from beacon.models.kinds import FusionOutput, HeadOutput
 from beacon.registry import register
 
 
@@ -30,7 +30,10 @@ class HeatmapHead(nn.Module):
             raise ValueError(
                 "head=heatmap needs a BEV encoder; without one use head=mlp_heatmap (+ablation=no_bev_encoder)"
             )
-        return HeadOutput("heatmap", logits=self.fusion(bev, nav, hidden, hidden_mask))
+        fused = self.fusion(bev, nav, hidden, hidden_mask)
+        if isinstance(fused, FusionOutput):
+            return HeadOutput("heatmap", logits=fused.logits, referent=fused.referent)
+        return HeadOutput("heatmap", logits=fused)
 
     def predict_xy(self, output: HeadOutput) -> torch.Tensor:
         return argmax_xy(output.logits, self.grid)

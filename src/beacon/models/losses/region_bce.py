@@ -1,4 +1,5 @@
-"""``loss=region_bce``: BCE of every BEV cell against the geodesic target region (paper §IV-D)."""
+"""``loss=region_bce``: BCE of every BEV cell against the geodesic target region (paper §IV-D), plus, beyond the
+paper and off by default, the referent supervision of :mod:`beacon.models.losses.referent`."""
 
 from __future__ import annotations
 
@@ -6,23 +7,45 @@ import torch
 from torch import nn
 
 from beacon.models.kinds import HeadOutput
+from beacon.models.losses.referent import referent_loss
 from beacon.registry import register
 
 
 @register("loss", "region_bce")
 class RegionBCELoss(nn.Module):
     """Mean over cells of BCE(logits, region_mask); cells outside the region are the explicit negatives.
-    ``pos_weight`` > 1 up-weights the (few) region cells."""
+    ``pos_weight`` > 1 up-weights the (few) region cells. ``referent_weight`` > 0 adds that times the referent
+    cross-entropy (needs a fusion that locates referents, ``fusion=referent``, and a dataset with ``referred_xy``)."""
 
     requires = "heatmap"
 
-    def __init__(self, pos_weight: float = 1.0) -> None:
+    def __init__(
+        self,
+        pos_weight: float = 1.0,
+        referent_weight: float = 0.0,
+        referent_sigma_m: float = 0.4,
+        grid_extent_m: float = 6.4,
+    ) -> None:
         super().__init__()
-        self.pos_weight = pos_weight
+        if referent_weight < 0 or referent_sigma_m <= 0:
+            raise ValueError(
+                f"need referent_weight >= 0 and referent_sigma_m > 0, got {referent_weight}, {referent_sigma_m}"
+            )
+        self.pos_weight, self.referent_weight = pos_weight, referent_weight
+        self.referent_sigma_m, self.grid_extent_m = referent_sigma_m, grid_extent_m
 
     def forward(self, output: HeadOutput, batch: dict) -> torch.Tensor:
         if output.kind != "heatmap":
             raise ValueError(f"loss=region_bce needs a heatmap head, got a {output.kind} head; use loss=point")
         target = batch["region_mask"].to(output.logits.dtype)
         weight = torch.tensor(self.pos_weight, dtype=output.logits.dtype, device=output.logits.device)
-        return nn.functional.binary_cross_entropy_with_logits(output.logits, target, pos_weight=weight)
+        loss = nn.functional.binary_cross_entropy_with_logits(output.logits, target, pos_weight=weight)
+        if self.referent_weight == 0:
+            return loss
+        if output.referent is None:
+            raise ValueError(
+                "loss.referent_weight > 0 needs a fusion that locates the referred objects (model/fusion=referent)"
+            )
+        referred = batch.get("referred_xy") or [None] * len(target)
+        extra = referent_loss(output.referent, referred, self.referent_sigma_m, self.grid_extent_m)
+        return loss + self.referent_weight * extra

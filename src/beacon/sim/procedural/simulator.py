@@ -208,12 +208,18 @@ class ProceduralSimulator:
             if swap is not None and not self._reachable_by_sight(scene_id, position, np.array(swap["target_xy"])):
                 continue
             if swap is not None:
-                swap = {**swap, "referred": [scene.objects[i].name for i in swap["referred"]]}
+                swap = {
+                    **swap,
+                    "referred": [scene.objects[i].name for i in swap["referred"]],
+                    "referred_xy": [scene.objects[i].center.tolist() for i in swap["referred"]],
+                }
             meta = {
                 "family": candidate.family,
                 "relation": candidate.relation,
                 "template_id": candidate.template_id,
                 "referred": [scene.objects[i].name for i in candidate.referred],
+                # World-frame footprint centres of the referred objects (the referent supervision of fusion=referent).
+                "referred_xy": [scene.objects[i].center.tolist() for i in candidate.referred],
                 "counterfactual": swap,
                 "corrupted": candidate.corrupted,
                 # Only for the kept ones: every referable object's target costs a snap each.
