@@ -35,10 +35,12 @@ def test_lifted_colour_is_the_views_colour_and_coverage_marks_the_cells_points_r
 def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
     out = tmp_path / "probe.json"
     command = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--steps", "3", "--batch", "4"]
-    subprocess.run([*command, "--fusion", "referent", "--out", str(out)], check=True, capture_output=True)
+    extra = ["--fusion", "referent", "--referent-weight", "1", "--out", str(out)]
+    subprocess.run([*command, *extra], check=True, capture_output=True)
     result = json.loads(out.read_text())
-    assert result["args"]["fusion"] == "referent" and [h["step"] for h in result["history"]] == [1, 2, 3]
+    assert result["args"]["fusion"] == "referent" and result["args"]["referent_weight"] == 1.0
+    assert [h["step"] for h in result["history"]] == [1, 2, 3]
     last = result["history"][-1]
-    for key in ("all", "random_object"):
+    for key in ("all", "random_object", "located_1m"):
         assert 0.0 <= last[key] <= 100.0, key
     assert set(last) >= {"loss", "all", "landmark", "follows_swap", "corrupted_drop"}
