@@ -32,12 +32,12 @@ from beacon.evaluate import _breakdown, corrupted_diagnostic, swap_diagnostic
 from beacon.geometry import BEVGrid, unproject_depth
 from beacon.metrics.chance import random_object
 from beacon.metrics.navigation import per_sample, summarise
+from beacon.metrics.referent import located_share, located_xy
 from beacon.models.bev.lift import lift_to_bev
 from beacon.models.fusion.cross_attention import CrossAttentionFusion
 from beacon.models.fusion.referent import ReferentFusion
 from beacon.models.heads.grid_argmax import argmax_xy
 from beacon.models.kinds import FusionOutput, HeadOutput
-from beacon.models.losses.referent import located_share, located_xy
 from beacon.models.losses.region_bce import RegionBCELoss
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 

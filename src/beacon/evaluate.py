@@ -29,6 +29,7 @@ from beacon.distributed import rank_and_world
 from beacon.geometry import BEVGrid
 from beacon.metrics.chance import chance_levels
 from beacon.metrics.navigation import PROTOCOL_VERSION, per_sample, summarise
+from beacon.metrics.referent import located_share, located_xy
 
 TABLE_KEYS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
 
@@ -59,8 +60,18 @@ def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = No
     }
 
 
-_TENSORS = ("pred", "target", "traversable", "occluded", "index", "swap_pred", "swap_target", "corrupted_pred")
-_LISTS = ("sample_id", "family", "relation", "occlusion_cause", "alternatives")
+_TENSORS = (
+    "pred",
+    "target",
+    "traversable",
+    "occluded",
+    "index",
+    "swap_pred",
+    "swap_target",
+    "corrupted_pred",
+    "located",
+)
+_LISTS = ("sample_id", "family", "relation", "occlusion_cause", "alternatives", "referred_xy")
 
 
 @torch.no_grad()
@@ -80,6 +91,7 @@ def predict(model, dataset: SplitDataset, batch_size: int = 16) -> dict[str, Any
         output = model(batch)
         columns["pred"].append(model.predict_xy(output).float())
         columns["target"].append(batch["target_xy"])
+        columns["located"].append(_located(output.head, len(batch["instruction"])))
         bev = getattr(output, "bev", None)
         columns["swap_pred"].append(_reasked(model, batch, bev, "counterfactual"))
         columns["swap_target"].append(_probe_targets(batch["counterfactual"]))
@@ -117,6 +129,24 @@ def _reasked(model, batch: dict, bev: torch.Tensor | None, probe: str) -> torch.
         output = model(sub, bev=bev[index]) if bev is not None else model(sub)
         pred[index] = model.predict_xy(output).float().cpu()
     return pred
+
+
+def _located(head_output, count: int) -> torch.Tensor:
+    """(B, 2) where the fusion locates the first referent slot (NaN rows when it locates none)."""
+    referent = getattr(head_output, "referent", None)
+    if referent is None:
+        return torch.full((count, 2), float("nan"))
+    return located_xy(referent)[:, 0].float().cpu()
+
+
+def referent_diagnostic(result: dict[str, Any], radius_m: float = 1.0) -> dict[str, Any]:
+    """For a fusion that locates referents: how often its first slot lies within ``radius_m`` of the first object
+    the instruction names (landmark samples of a ``procedural-5`` dataset or newer); {} otherwise."""
+    referred = result.get("referred_xy") or []
+    rows = [k for k, points in enumerate(referred) if points]
+    if not rows or not torch.isfinite(result["located"][rows]).all():
+        return {}
+    return {"count": len(rows), "radius_m": radius_m, "located": located_share(result["located"], referred, radius_m)}
 
 
 def _probe_targets(probes: list[dict | None]) -> torch.Tensor:
@@ -225,6 +255,12 @@ def table(metrics: dict[str, dict]) -> str:
             f"geo_acc_mean {corrupted['original']['geo_acc_mean']:.2f} -> {corrupted['corrupted']['geo_acc_mean']:.2f} "
             f"(drop {corrupted['drop']:.1f} points), moved {corrupted['moved']:.1f}%"
         )
+    referent = metrics.get("referent", {})
+    if referent.get("count"):
+        lines.append(
+            f"referent ({referent['count']} landmark samples): the fusion locates the named object within "
+            f"{referent['radius_m']:g} m in {referent['located']:.1f}%"
+        )
     chance = metrics.get("chance", {})
     if chance:
         lines.append(
@@ -280,6 +316,7 @@ def write_evaluation(
     grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
     hits = per_sample(result["pred"], result["target"], result["traversable"], grid)
     occluded = result["occluded"].numpy()
+    referent = referent_diagnostic(result) if "located" in result else {}
     metrics = {
         **split_summaries(hits, occluded),
         "by_family": _breakdown(hits, result["family"]),
@@ -289,6 +326,7 @@ def write_evaluation(
         ),
         **({"swap": swap_diagnostic(result, grid)} if "swap_pred" in result else {}),
         **({"corrupted": corrupted_diagnostic(result, grid)} if "corrupted_pred" in result else {}),
+        **({"referent": referent} if referent else {}),
         "chance": chance_levels(result, grid, straight_distance_m(dataset)),
         **(extra or {}),
         "provenance": provenance_info,

@@ -137,6 +137,7 @@ DIAGNOSTICS = {
     "moved": ("swap", "moved"),
     "swapped_geo_acc_mean": ("swap", "swapped", "geo_acc_mean"),
     "corrupted_drop": ("corrupted", "drop"),
+    "referent_located": ("referent", "located"),
     "landmark_geo_acc_mean": ("by_family", "landmark", "geo_acc_mean"),
     "ego_geo_acc_mean": ("by_family", "ego", "geo_acc_mean"),
     "layout_geo_acc_mean": ("by_family", "layout", "geo_acc_mean"),
@@ -227,14 +228,15 @@ def markdown(results: dict[str, Any]) -> str:
         lines.append("")
     diagnosed = [row for row in results if results[row].get("diagnostics")]
     if diagnosed:
-        names = list(DIAGNOSTICS)
+        names = [name for name in DIAGNOSTICS if any(name in results[row]["diagnostics"] for row in diagnosed)]
         lines += [
             "## Does it read the instruction?",
             "",
             "Counterfactual swap (landmark samples asked about another object), corrupted reference (the referring "
             "words replaced by an absent colour and category: the drop in GeoAcc), GeoAcc per instruction family, "
             "and the split's chance levels (a random object with the right relation — compare with landmark —, a "
-            "random traversable cell, straight ahead); definitions in docs/metrics.md.",
+            "random traversable cell, straight ahead); for a fusion that locates referents, how often it finds the "
+            "named object (referent_located, within 1 m); definitions in docs/metrics.md.",
             "",
             "| row | " + " | ".join(names) + " |",
             "|---|" + "---:|" * len(names),

@@ -7,8 +7,9 @@ import math
 import pytest
 import torch
 
+from beacon.metrics.referent import located_share, located_xy
 from beacon.models.kinds import HeadOutput, Referent
-from beacon.models.losses.referent import located_share, located_xy, referent_loss
+from beacon.models.losses.referent import referent_loss
 from beacon.models.losses.region_bce import RegionBCELoss
 
 # four cells on a line, 1 m apart; the grid's half-extent is 2 m

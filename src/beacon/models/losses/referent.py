@@ -50,20 +50,3 @@ def referent_loss(
     if not mask.any():
         return log_p.sum() * 0.0
     return cross_entropy[mask].mean()
-
-
-def located_xy(referent: Referent) -> torch.Tensor:
-    """(B, R, 2) the centre of each referent slot's most likely cell, agent-frame metres."""
-    return referent.cells[referent.log_p.argmax(dim=-1)]
-
-
-def located_share(
-    located: torch.Tensor, referred_xy: Sequence[Sequence[Sequence[float]] | None], radius_m: float
-) -> float:
-    """Percentage of samples with a referred object whose slot-0 location ``located`` (N, 2) lies within
-    ``radius_m`` of it (NaN when none has one)."""
-    rows = [k for k, points in enumerate(referred_xy) if points]
-    if not rows:
-        return float("nan")
-    first = torch.tensor([referred_xy[k][0] for k in rows], dtype=located.dtype)
-    return 100.0 * float((torch.linalg.vector_norm(located[rows] - first, dim=-1) <= radius_m).float().mean())
