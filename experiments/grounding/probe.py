@@ -12,6 +12,7 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
 
     python experiments/grounding/probe.py --steps 1500              # colour + geometry in F_BEV
     python experiments/grounding/probe.py --steps 1500 --no-colour  # geometry only: what no colour can reach
+    python experiments/grounding/probe.py --fusion referent --referent-weight 1   # + referent supervision
 """
 
 from __future__ import annotations
@@ -41,25 +42,30 @@ from beacon.models.kinds import FusionOutput, HeadOutput
 from beacon.models.losses.region_bce import RegionBCELoss
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 
-#: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M, and
-#: whether any pixel landed there.
+#: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M,
+#: whether any pixel landed there, and (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only.
 CHANNELS = 5
+OBJECT_CHANNELS = 3
 OBSTACLE_M = 0.3
 #: The registered fusion components the probe can train (``--fusion``).
 FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion}
 
 
 def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1) -> torch.Tensor:
-    """rgb, depth, intrinsics, cam_to_agent of a batch -> (B, 5, G, G) lifted colour, obstacle fraction, coverage,
-    from feature maps at ``stride`` (the pixels' mean over each stride × stride block; the tiny CNN's stride is 4)."""
+    """rgb, depth, intrinsics, cam_to_agent of a batch -> (B, 8, G, G) lifted colour, obstacle fraction, coverage
+    and the obstacle pixels' colour (0 where a cell has none), from feature maps at ``stride`` (the pixels' mean over
+    each stride × stride block; the tiny CNN's stride is 4)."""
     rgb = batch["rgb"].float().flatten(0, 1) / 255.0  # (B·V, 3, H, W)
     points = unproject_depth(batch["depth"].float(), batch["intrinsics"], batch["cam_to_agent"])
     obstacle = (points[..., 2] > OBSTACLE_M).float().flatten(0, 1)[:, None]
-    features = torch.cat([rgb, obstacle], dim=1)
+    features = torch.cat([rgb, obstacle, rgb * obstacle], dim=1)
     if stride > 1:
         features = nn.functional.avg_pool2d(features, stride)
-    features = torch.cat([features, torch.ones_like(features[:, :1])], dim=1)
-    return lift_to_bev(features, batch["depth"], batch["intrinsics"], batch["cam_to_agent"], grid)
+    features = torch.cat([features[:, :4], torch.ones_like(features[:, :1]), features[:, 4:]], dim=1)
+    lifted = lift_to_bev(features, batch["depth"], batch["intrinsics"], batch["cam_to_agent"], grid)
+    fraction = lifted[:, 3:4]
+    object_colour = torch.where(fraction > 0, lifted[:, 5:] / fraction.clamp_min(1e-6), torch.zeros_like(lifted[:, 5:]))
+    return torch.cat([lifted[:, :5], object_colour], dim=1)
 
 
 def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: int) -> dict:
@@ -115,12 +121,19 @@ class Probe(nn.Module):
     """lifted F_BEV (B, 5, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the fusion's referent)."""
 
     def __init__(
-        self, vocabulary: int, grid: BEVGrid, colour: bool, fusion: str, width: int = 128, bev_channels: int = 32
+        self,
+        vocabulary: int,
+        grid: BEVGrid,
+        colour: bool,
+        fusion: str,
+        object_colour: bool = False,
+        width: int = 128,
+        bev_channels: int = 32,
     ):
         super().__init__()
-        self.colour = colour
+        self.colour, self.channels = colour, CHANNELS + (OBJECT_CHANNELS if object_colour else 0)
         self.stem = nn.Sequential(
-            nn.Conv2d(CHANNELS, bev_channels, 3, padding=1),
+            nn.Conv2d(self.channels, bev_channels, 3, padding=1),
             nn.ReLU(),
             nn.Conv2d(bev_channels, bev_channels, 3, padding=1),
         )
@@ -128,8 +141,9 @@ class Probe(nn.Module):
         self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m)
 
     def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
+        bev = bev[:, : self.channels]
         if not self.colour:
-            bev = torch.cat([torch.zeros_like(bev[:, :3]), bev[:, 3:]], dim=1)
+            bev = torch.cat([torch.zeros_like(bev[:, :3]), bev[:, 3:5], torch.zeros_like(bev[:, 5:])], dim=1)
         nav, hidden, mask = self.text(ids, mask, nav_index)
         fused = self.fusion(self.stem(bev), nav, hidden, mask)
         if isinstance(fused, FusionOutput):
@@ -220,6 +234,7 @@ def main() -> None:
     parser.add_argument("--fusion", choices=sorted(FUSIONS), default="xattn")
     parser.add_argument("--families", nargs="+", default=None, help="train on these families only (val: all)")
     parser.add_argument("--no-colour", action="store_true", help="zero the colour channels of F_BEV")
+    parser.add_argument("--object-colour", action="store_true", help="add the obstacle pixels' colour to F_BEV")
     parser.add_argument("--stride", type=int, default=1, help="lift feature maps at this stride (tiny CNN: 4)")
     parser.add_argument(
         "--referent-weight", type=float, default=0.0, help="supervise fusion=referent's referent (loss.referent_weight)"
@@ -237,7 +252,7 @@ def main() -> None:
     )
     if args.families:
         train["rows"] = [k for k, s in enumerate(train["samples"]) if s["family"] in args.families]
-    model = Probe(len(tokenizer), grid, colour=not args.no_colour, fusion=args.fusion)
+    model = Probe(len(tokenizer), grid, not args.no_colour, args.fusion, object_colour=args.object_colour)
     criterion = RegionBCELoss(pos_weight=10.0, referent_weight=args.referent_weight, grid_extent_m=grid.extent_m)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
@@ -256,7 +271,7 @@ def main() -> None:
         optimiser.step()
         schedule.step()
         if (step + 1) % max(1, args.steps // 3) == 0 or step + 1 == args.steps:
-            history.append({"step": step + 1, "loss": float(loss), **evaluate(model, val, tokenizer, grid)})
+            history.append({"step": step + 1, "loss": loss.item(), **evaluate(model, val, tokenizer, grid)})
             tqdm.write(json.dumps({k: round(v, 2) for k, v in history[-1].items()}))
     result = {"args": vars(args), "seconds": round(time.time() - start, 1), "history": history}
     print(json.dumps(result["history"][-1]), f"{result['seconds']} s")

@@ -30,12 +30,16 @@ def test_lifted_colour_is_the_views_colour_and_coverage_marks_the_cells_points_r
         assert torch.allclose(lifted[0][covered], torch.ones(int(covered.sum())))
         assert lifted[1:3][:, covered].abs().max() == 0 and lifted[:, ~covered].abs().max() == 0
         assert ((lifted[3] >= 0) & (lifted[3] <= 1)).all()
+        # the obstacle pixels' colour: pure red wherever some pixel above the floor landed, 0 elsewhere
+        raised = lifted[3] > 0
+        assert raised.any() and torch.allclose(lifted[5][raised], torch.ones(int(raised.sum())), atol=1e-5)
+        assert lifted[6:8].abs().max() == 0 and lifted[5][~raised].abs().max() == 0
 
 
 def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
     out = tmp_path / "probe.json"
     command = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--steps", "3", "--batch", "4"]
-    extra = ["--fusion", "referent", "--referent-weight", "1", "--out", str(out)]
+    extra = ["--fusion", "referent", "--referent-weight", "1", "--object-colour", "--out", str(out)]
     subprocess.run([*command, *extra], check=True, capture_output=True)
     result = json.loads(out.read_text())
     assert result["args"]["fusion"] == "referent" and result["args"]["referent_weight"] == 1.0
