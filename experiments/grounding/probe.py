@@ -100,6 +100,28 @@ def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: 
     return {"bev": torch.stack(bev), "owner": torch.tensor(owner), "samples": samples}
 
 
+def named_object_visibility(data: dict, grid: BEVGrid, radius_m: float = 0.5, raised: float = 0.2) -> dict:
+    """Over the landmark samples: the share (%) whose lifted F_BEV has, among the cells within ``radius_m`` of the
+    first named object's centre, at least one (``any``) or at least a quarter (``quarter``) in which more than a
+    ``raised`` fraction of the lifted points lie above OBSTACLE_M — is the object there to be found?"""
+    centres = grid.cell_centers()  # (G, G, 2)
+    shares = []
+    for k, sample in enumerate(data["samples"]):
+        if not sample["referred_xy"]:
+            continue
+        near = ((centres - torch.tensor(sample["referred_xy"][0])) ** 2).sum(-1) <= radius_m**2
+        bev = data["bev"][data["owner"][k]].float()
+        shares.append(float(((bev[3] * bev[4])[near] > raised).float().mean()) if near.any() else 0.0)
+    if not shares:
+        return {"count": 0}
+    share = torch.tensor(shares)
+    return {
+        "count": len(shares),
+        "any": 100 * float((share > 0).float().mean()),
+        "quarter": 100 * float((share >= 0.25).float().mean()),
+    }
+
+
 class TextEncoder(nn.Module):
     """Word embeddings + a bidirectional transformer; the [NAV] token's state is the summary.
     ids (B, T) -> nav (B, D), hidden (B, T, D), mask (B, T) bool."""
@@ -273,7 +295,12 @@ def main() -> None:
         if (step + 1) % max(1, args.steps // 3) == 0 or step + 1 == args.steps:
             history.append({"step": step + 1, "loss": loss.item(), **evaluate(model, val, tokenizer, grid)})
             tqdm.write(json.dumps({k: round(v, 2) for k, v in history[-1].items()}))
-    result = {"args": vars(args), "seconds": round(time.time() - start, 1), "history": history}
+    result = {
+        "args": vars(args),
+        "seconds": round(time.time() - start, 1),
+        "named_object_visible": named_object_visibility(val, grid),
+        "history": history,
+    }
     print(json.dumps(result["history"][-1]), f"{result['seconds']} s")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

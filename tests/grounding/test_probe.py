@@ -48,3 +48,5 @@ def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
     for key in ("all", "random_object", "located_1m"):
         assert 0.0 <= last[key] <= 100.0, key
     assert set(last) >= {"loss", "all", "landmark", "follows_swap", "corrupted_drop"}
+    visible = result["named_object_visible"]
+    assert visible["count"] > 0 and 0.0 <= visible["quarter"] <= visible["any"] <= 100.0
