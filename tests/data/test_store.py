@@ -239,3 +239,24 @@ def test_two_builds_of_one_config_share_a_fingerprint_that_any_content_change_br
     (again / "manifest.json").write_text(json.dumps(manifest))
     assert manifest_fingerprint(again) != manifest_fingerprint(tiny_dataset)
     assert manifest_fingerprint(tmp_path / "nothing") is None
+
+
+def test_samples_are_numbered_in_observation_order_whatever_order_the_build_stored_them(tmp_path, tiny_dataset) -> None:
+    # One build worker stores the scenes in order; the default two interleave them by worker.
+    single = build_tiny(tmp_path / "single", "data.num_workers=1")
+    stored = [
+        [o["observation_id"] for o in read_manifest(root)["splits"]["train"]["observations"]]
+        for root in (single, tiny_dataset)
+    ]
+    assert stored[0] != stored[1] and sorted(stored[0]) == sorted(stored[1]), "the two builds store different orders"
+    a, b = open_split(single, "train"), open_split(tiny_dataset, "train")
+    assert len(a) == len(b)
+    ids = []
+    for index in range(len(a)):
+        x, y = a[index], b[index]
+        assert x["sample_id"] == y["sample_id"] and x["instruction"] == y["instruction"]
+        assert np.array_equal(x["rgb"], y["rgb"]) and np.array_equal(x["target_xy"], y["target_xy"])
+        ids.append(x["sample_id"])
+    assert ids == sorted(ids, key=lambda s: (s.rsplit("-", 1)[0], int(s.rsplit("-", 1)[1])))
+    # records() lists the same samples in the same order, without reading a chunk
+    assert [f"{r['observation_id']}-{r['index_in_observation']}" for r in b.records()] == ids

@@ -121,9 +121,14 @@ class SplitDataset(Sequence):
         # Random access by global item index. len() of a StreamingDataset is only this rank's share under DDP, so
         # the count comes from the index: sharding is the sampler's job, and every rank sees the whole split.
         self._items = StreamingDataset(str(split_dir))
-        counts = [o["records"] for o in self.info["observations"]]
-        if len(counts) != items:
-            raise DatasetError(f"{split_dir}: the manifest lists {len(counts)} observations, the index {items}")
+        observations = self.info["observations"]
+        if len(observations) != items:
+            raise DatasetError(f"{split_dir}: the manifest lists {len(observations)} observations, the index {items}")
+        # The build's workers finish in no fixed order, so two builds of one config store the observations in
+        # different orders; samples are numbered in observation-id order, so that one seed draws the same batches
+        # from any build. _stored[k] is the stored position of the k-th observation in that order.
+        self._stored = sorted(range(len(observations)), key=lambda k: observations[k]["observation_id"])
+        counts = [observations[k]["records"] for k in self._stored]
         self._starts = np.concatenate([[0], np.cumsum(counts)]).tolist()
         chunk_sizes = [c["items"] for c in self.info["chunks"]]
         self._chunk_starts = np.concatenate([[0], np.cumsum(chunk_sizes)]).tolist()
@@ -141,16 +146,19 @@ class SplitDataset(Sequence):
         return observation, index - self._starts[observation]
 
     def observation(self, index: int) -> dict:
-        """The raw item of observation ``index`` (decoded once and cached for consecutive samples)."""
+        """The raw item of observation ``index`` in observation-id order (decoded once and cached for consecutive
+        samples)."""
         if self._cached is not None and self._cached[0] == index:
             return self._cached[1]
-        self._verify_chunk(index)
-        item = dict(self._items[index])  # litdata may hand out the same object again: never mutate it
+        stored = self._stored[index]
+        self._verify_chunk(stored)
+        item = dict(self._items[stored])  # litdata may hand out the same object again: never mutate it
         item["meta"] = json.loads(item["meta"])
         self._cached = (index, item)
         return item
 
     def _verify_chunk(self, observation: int) -> None:
+        """Check the chunk holding the observation stored at position ``observation`` (once per chunk)."""
         chunk = bisect.bisect_right(self._chunk_starts, observation) - 1
         if chunk in self._verified:
             return
@@ -195,10 +203,12 @@ class SplitDataset(Sequence):
         }
 
     def records(self) -> list[dict]:
-        """Every instruction record with its observation's ids, from the manifest (no chunk is read)."""
+        """Every instruction record with its observation's ids, from the manifest (no chunk is read), in sample
+        order."""
+        observations = [self.info["observations"][k] for k in self._stored]
         return [
             dict(r, scene_id=o["scene_id"], observation_id=o["observation_id"])
-            for o in self.info["observations"]
+            for o in observations
             for r in o["summary"]
         ]
 
