@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -43,29 +44,33 @@ from beacon.models.losses.region_bce import RegionBCELoss
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 
 #: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M,
-#: whether any pixel landed there, and (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only.
+#: whether any pixel landed there, (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only, and
+#: (``--heights``) the fraction of the cell's pixels in each height band between HEIGHT_EDGES_M.
 CHANNELS = 5
 OBJECT_CHANNELS = 3
 OBSTACLE_M = 0.3
+HEIGHT_EDGES_M = (0.3, 0.6, 0.9, 1.2, 1.6, 2.4)
+HEIGHT_CHANNELS = len(HEIGHT_EDGES_M) - 1
 #: The registered fusion components the probe can train (``--fusion``).
 FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion}
 
 
 def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1) -> torch.Tensor:
-    """rgb, depth, intrinsics, cam_to_agent of a batch -> (B, 8, G, G) lifted colour, obstacle fraction, coverage
-    and the obstacle pixels' colour (0 where a cell has none), from feature maps at ``stride`` (the pixels' mean over
-    each stride × stride block; the tiny CNN's stride is 4)."""
+    """rgb, depth, intrinsics, cam_to_agent of a batch -> (B, 13, G, G) lifted colour, obstacle fraction, coverage,
+    the obstacle pixels' colour (0 where a cell has none) and the height-band fractions, from feature maps at
+    ``stride`` (the pixels' mean over each stride × stride block; the tiny CNN's stride is 4)."""
     rgb = batch["rgb"].float().flatten(0, 1) / 255.0  # (B·V, 3, H, W)
     points = unproject_depth(batch["depth"].float(), batch["intrinsics"], batch["cam_to_agent"])
-    obstacle = (points[..., 2] > OBSTACLE_M).float().flatten(0, 1)[:, None]
-    features = torch.cat([rgb, obstacle, rgb * obstacle], dim=1)
+    height = points[..., 2].flatten(0, 1)[:, None]  # (B·V, 1, H, W)
+    obstacle = (height > OBSTACLE_M).float()
+    bands = torch.cat([((height >= lo) & (height < hi)).float() for lo, hi in pairwise(HEIGHT_EDGES_M)], dim=1)
+    features = torch.cat([rgb, obstacle, torch.ones_like(obstacle), rgb * obstacle, bands], dim=1)
     if stride > 1:
         features = nn.functional.avg_pool2d(features, stride)
-    features = torch.cat([features[:, :4], torch.ones_like(features[:, :1]), features[:, 4:]], dim=1)
     lifted = lift_to_bev(features, batch["depth"], batch["intrinsics"], batch["cam_to_agent"], grid)
     fraction = lifted[:, 3:4]
-    object_colour = torch.where(fraction > 0, lifted[:, 5:] / fraction.clamp_min(1e-6), torch.zeros_like(lifted[:, 5:]))
-    return torch.cat([lifted[:, :5], object_colour], dim=1)
+    object_colour = torch.where(fraction > 0, lifted[:, 5:8] / fraction.clamp_min(1e-6), torch.zeros_like(fraction))
+    return torch.cat([lifted[:, :5], object_colour, lifted[:, 8:]], dim=1)
 
 
 def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: int) -> dict:
@@ -140,7 +145,10 @@ class TextEncoder(nn.Module):
 
 
 class Probe(nn.Module):
-    """lifted F_BEV (B, 5, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the fusion's referent)."""
+    """lifted F_BEV (B, 13, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the fusion's referent).
+
+    The stem is a 3×3 conv then one ReLU + 3×3 conv per entry of ``dilations`` (``(1,)``: two convolutions, a
+    receptive field of 5 cells = 1 m; ``(1, 2, 4)``: 15 cells = 3 m, wide enough to see a sofa's whole footprint)."""
 
     def __init__(
         self,
@@ -149,23 +157,30 @@ class Probe(nn.Module):
         colour: bool,
         fusion: str,
         object_colour: bool = False,
+        heights: bool = False,
+        dilations: tuple[int, ...] = (1,),
         width: int = 128,
         bev_channels: int = 32,
     ):
         super().__init__()
-        self.colour, self.channels = colour, CHANNELS + (OBJECT_CHANNELS if object_colour else 0)
-        self.stem = nn.Sequential(
-            nn.Conv2d(self.channels, bev_channels, 3, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(bev_channels, bev_channels, 3, padding=1),
-        )
+        self.colour = colour
+        self.inputs = list(range(CHANNELS))
+        self.inputs += list(range(CHANNELS, CHANNELS + OBJECT_CHANNELS)) if object_colour else []
+        first_band = CHANNELS + OBJECT_CHANNELS
+        self.inputs += list(range(first_band, first_band + HEIGHT_CHANNELS)) if heights else []
+        stem = [nn.Conv2d(len(self.inputs), bev_channels, 3, padding=1)]
+        for dilation in dilations:
+            stem += [nn.ReLU(), nn.Conv2d(bev_channels, bev_channels, 3, padding=dilation, dilation=dilation)]
+        self.stem = nn.Sequential(*stem)
         self.text = TextEncoder(vocabulary, width)
         self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m)
 
     def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
-        bev = bev[:, : self.channels]
-        if not self.colour:
-            bev = torch.cat([torch.zeros_like(bev[:, :3]), bev[:, 3:5], torch.zeros_like(bev[:, 5:])], dim=1)
+        if not self.colour:  # zero R, G, B and the obstacle pixels' colour
+            keep = torch.ones(bev.shape[1], dtype=bev.dtype, device=bev.device)
+            keep[[0, 1, 2, CHANNELS, CHANNELS + 1, CHANNELS + 2]] = 0
+            bev = bev * keep[None, :, None, None]
+        bev = bev[:, self.inputs]
         nav, hidden, mask = self.text(ids, mask, nav_index)
         fused = self.fusion(self.stem(bev), nav, hidden, mask)
         if isinstance(fused, FusionOutput):
@@ -257,6 +272,8 @@ def main() -> None:
     parser.add_argument("--families", nargs="+", default=None, help="train on these families only (val: all)")
     parser.add_argument("--no-colour", action="store_true", help="zero the colour channels of F_BEV")
     parser.add_argument("--object-colour", action="store_true", help="add the obstacle pixels' colour to F_BEV")
+    parser.add_argument("--heights", action="store_true", help="add the height-band fractions to F_BEV")
+    parser.add_argument("--dilations", type=int, nargs="+", default=[1], help="the stem's convolutions after the first")
     parser.add_argument("--stride", type=int, default=1, help="lift feature maps at this stride (tiny CNN: 4)")
     parser.add_argument(
         "--referent-weight", type=float, default=0.0, help="supervise fusion=referent's referent (loss.referent_weight)"
@@ -274,7 +291,15 @@ def main() -> None:
     )
     if args.families:
         train["rows"] = [k for k, s in enumerate(train["samples"]) if s["family"] in args.families]
-    model = Probe(len(tokenizer), grid, not args.no_colour, args.fusion, object_colour=args.object_colour)
+    model = Probe(
+        len(tokenizer),
+        grid,
+        not args.no_colour,
+        args.fusion,
+        object_colour=args.object_colour,
+        heights=args.heights,
+        dilations=tuple(args.dilations),
+    )
     criterion = RegionBCELoss(pos_weight=10.0, referent_weight=args.referent_weight, grid_extent_m=grid.extent_m)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)

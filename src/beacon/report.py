@@ -73,6 +73,7 @@ TABLES = {
         "visible_floor_oracle",
         "vlm_point_head",
         "full",
+        "full_second",
         "full_xattn",
         "full_referent",
     ),

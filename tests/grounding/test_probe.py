@@ -34,15 +34,21 @@ def test_lifted_colour_is_the_views_colour_and_coverage_marks_the_cells_points_r
         raised = lifted[3] > 0
         assert raised.any() and torch.allclose(lifted[5][raised], torch.ones(int(raised.sum())), atol=1e-5)
         assert lifted[6:8].abs().max() == 0 and lifted[5][~raised].abs().max() == 0
+        # the height bands partition the raised points (the lift keeps heights below 2.0 m, inside the last band)
+        bands = lifted[8:]
+        assert bands.shape[0] == 5 and (bands >= 0).all()
+        assert torch.allclose(bands.sum(0), lifted[3], atol=1e-5)
 
 
 def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
     out = tmp_path / "probe.json"
     command = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--steps", "3", "--batch", "4"]
-    extra = ["--fusion", "referent", "--referent-weight", "1", "--object-colour", "--out", str(out)]
+    extra = ["--fusion", "referent", "--referent-weight", "1", "--object-colour", "--heights", "--dilations", "1", "2"]
+    extra += ["--out", str(out)]
     subprocess.run([*command, *extra], check=True, capture_output=True)
     result = json.loads(out.read_text())
     assert result["args"]["fusion"] == "referent" and result["args"]["referent_weight"] == 1.0
+    assert result["args"]["heights"] and result["args"]["dilations"] == [1, 2]
     assert [h["step"] for h in result["history"]] == [1, 2, 3]
     last = result["history"][-1]
     for key in ("all", "random_object", "located_1m"):

@@ -163,6 +163,17 @@ def test_full_tiny_model_trains_a_step_on_a_real_batch(real_batch, ablation: str
     assert xy.shape == (4, 2) and torch.isfinite(xy).all()
 
 
+def test_full_second_is_full_with_the_second_fpn_decoder_only_and_trains_a_step(real_batch) -> None:
+    full, second = report("experiment=full"), report("experiment=full_second")
+    changed = {k for k in _names(full) if _names(full)[k] != _names(second)[k]}
+    assert changed == {"fusion"} and _names(second)["fusion"] == "convfuser_second"
+    torch.manual_seed(0)
+    model = build_model(compose(["experiment=full_second"]).model, GRID)
+    loss = model.loss(model(real_batch).head, real_batch)
+    loss.backward()
+    assert model.head.fusion.backbone.stages[1][0].weight.grad.abs().sum() > 0
+
+
 def test_full_xattn_is_full_with_the_instruction_conditioned_fusion_only() -> None:
     full, xattn = report("experiment=full"), report("experiment=full_xattn")
     changed = {k for k in _names(full) if _names(full)[k] != _names(xattn)[k]}
