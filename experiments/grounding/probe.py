@@ -13,6 +13,8 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
     python experiments/grounding/probe.py --steps 1500              # colour + geometry in F_BEV
     python experiments/grounding/probe.py --steps 1500 --no-colour  # geometry only: what no colour can reach
     python experiments/grounding/probe.py --fusion referent --referent-weight 1   # + referent supervision
+    python experiments/grounding/probe.py --fusion referent --referent-weight 1 --object-colour --heights \
+        --dilations 1 2 4                                           # + category cues: height bands, a 3 m stem
 """
 
 from __future__ import annotations
