@@ -163,10 +163,13 @@ def test_full_tiny_model_trains_a_step_on_a_real_batch(real_batch, ablation: str
     assert xy.shape == (4, 2) and torch.isfinite(xy).all()
 
 
+def _assert_only_the_fusion_differs_from_full(experiment: str, fusion: str) -> None:
+    full, other = _names(report("experiment=full")), _names(report(f"experiment={experiment}"))
+    assert {k for k in full if full[k] != other[k]} == {"fusion"} and other["fusion"] == fusion
+
+
 def test_full_second_is_full_with_the_second_fpn_decoder_only_and_trains_a_step(real_batch) -> None:
-    full, second = report("experiment=full"), report("experiment=full_second")
-    changed = {k for k in _names(full) if _names(full)[k] != _names(second)[k]}
-    assert changed == {"fusion"} and _names(second)["fusion"] == "convfuser_second"
+    _assert_only_the_fusion_differs_from_full("full_second", "convfuser_second")
     torch.manual_seed(0)
     model = build_model(compose(["experiment=full_second"]).model, GRID)
     loss = model.loss(model(real_batch).head, real_batch)
@@ -175,9 +178,7 @@ def test_full_second_is_full_with_the_second_fpn_decoder_only_and_trains_a_step(
 
 
 def test_full_xattn_is_full_with_the_instruction_conditioned_fusion_only() -> None:
-    full, xattn = report("experiment=full"), report("experiment=full_xattn")
-    changed = {k for k in _names(full) if _names(full)[k] != _names(xattn)[k]}
-    assert changed == {"fusion"} and _names(xattn)["fusion"] == "xattn"
+    _assert_only_the_fusion_differs_from_full("full_xattn", "xattn")
     build_model(compose(["experiment=full_xattn"]).model, GRID)
     long = compose(["experiment=full_xattn_long"])
     assert long.model == compose(["experiment=full_xattn"]).model
@@ -185,9 +186,7 @@ def test_full_xattn_is_full_with_the_instruction_conditioned_fusion_only() -> No
 
 
 def test_full_referent_supervises_the_referent_of_fusion_referent_on_a_real_batch(tiny_train) -> None:
-    full, referent = report("experiment=full"), report("experiment=full_referent")
-    changed = {k for k in _names(full) if _names(full)[k] != _names(referent)[k]}
-    assert changed == {"fusion"} and _names(referent)["fusion"] == "referent"
+    _assert_only_the_fusion_differs_from_full("full_referent", "referent")
     torch.manual_seed(0)
     model = build_model(compose(["experiment=full_referent"]).model, GRID)
     assert model.loss.referent_weight == 1.0
