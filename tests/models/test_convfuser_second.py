@@ -41,9 +41,8 @@ def test_the_stride_two_branch_sees_one_coarse_cell_per_two_by_two_block() -> No
 def test_bad_stage_lists_and_an_indivisible_grid_are_refused() -> None:
     with pytest.raises(ValueError, match="one entry per stage"):
         SECONDFPN(4, out_channels=[4, 8], layer_nums=[1], strides=[1, 2], upsample_channels=[4, 4])
-    fpn = SECONDFPN(4, out_channels=[4, 8], layer_nums=[1, 1], strides=[1, 2], upsample_channels=[4, 4])
-    with pytest.raises(ValueError, match="must divide by the backbone's stride 2"):
-        fpn(torch.randn(1, 4, 7, 7))
+    with pytest.raises(ValueError, match="grid size 18 must divide by the backbone's stride 4"):
+        ConvFuserSECONDDecoder(8, 16, 18, [8, 16], [1, 1], [2, 2], [8, 8], fused_channels=12)
 
 
 def test_the_decoder_puts_the_backbone_between_fuser_and_head_and_convfuser_keeps_its_state_dict() -> None:

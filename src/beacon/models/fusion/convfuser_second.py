@@ -22,7 +22,8 @@ def _bn_relu(channels: int) -> list[nn.Module]:
 
 
 class SECONDFPN(nn.Module):
-    """x (B, in_channels, G, G) -> (B, sum(upsample_channels), G, G); G must divide by the product of ``strides``."""
+    """x (B, in_channels, G, G) -> (B, sum(upsample_channels), G, G); G must divide by the product of ``strides``
+    (:class:`ConvFuserSECONDDecoder` refuses a grid that does not when it is built)."""
 
     def __init__(
         self,
@@ -56,11 +57,6 @@ class SECONDFPN(nn.Module):
         self.out_channels = sum(upsample_channels)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        size = x.shape[-1]
-        if size % self.total_stride or x.shape[-2] % self.total_stride:
-            raise ValueError(
-                f"the BEV grid {tuple(x.shape[-2:])} must divide by the backbone's stride {self.total_stride}"
-            )
         outputs = []
         for stage, upsample in zip(self.stages, self.upsamples, strict=True):
             x = stage(x)
@@ -87,4 +83,8 @@ class ConvFuserSECONDDecoder(ConvFuserDecoder):
         start_size: int = 8,
     ) -> None:
         backbone = SECONDFPN(fused_channels, out_channels, layer_nums, strides, upsample_channels)
+        if grid_size % backbone.total_stride:
+            raise ValueError(
+                f"the BEV grid size {grid_size} must divide by the backbone's stride {backbone.total_stride}"
+            )
         super().__init__(bev_channels, nav_dim, grid_size, nav_channels, fused_channels, start_size, backbone)
