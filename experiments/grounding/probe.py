@@ -15,6 +15,8 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
     python experiments/grounding/probe.py --fusion referent --referent-weight 1   # + referent supervision
     python experiments/grounding/probe.py --fusion referent --referent-weight 1 --object-colour --heights \
         --dilations 1 2 4                                           # + category cues: height bands, a 3 m stem
+    python experiments/grounding/probe.py ... --stem-channels 96 --train-eval 1200 --save probe.pt
+                                             # a wider stem; score 1200 train samples too; keep the weights
 """
 
 from __future__ import annotations
@@ -105,6 +107,17 @@ def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: 
         samples[-1]["region_mask"] = torch.from_numpy(sample["region_mask"])
         samples[-1]["traversable"] = torch.from_numpy(sample["traversable"])
     return {"bev": torch.stack(bev), "owner": torch.tensor(owner), "samples": samples}
+
+
+def rounded(scores: dict) -> dict:
+    """Scores (nested dicts of numbers) rounded to 2 decimals for the progress log."""
+    return {k: rounded(v) if isinstance(v, dict) else round(v, 2) for k, v in scores.items()}
+
+
+def subset(data: dict, count: int) -> dict:
+    """The first ``count`` samples of a loaded split, with the lifted observations they own."""
+    owner = data["owner"][:count]
+    return {"bev": data["bev"][: int(owner.max()) + 1], "owner": owner, "samples": data["samples"][:count]}
 
 
 def named_object_visibility(data: dict, grid: BEVGrid, radius_m: float = 0.5, raised: float = 0.2) -> dict:
@@ -276,12 +289,17 @@ def main() -> None:
     parser.add_argument("--object-colour", action="store_true", help="add the obstacle pixels' colour to F_BEV")
     parser.add_argument("--heights", action="store_true", help="add the height-band fractions to F_BEV")
     parser.add_argument("--dilations", type=int, nargs="+", default=[1], help="the stem's convolutions after the first")
+    parser.add_argument("--stem-channels", type=int, default=32, help="the stem's width (F_BEV channels)")
     parser.add_argument("--stride", type=int, default=1, help="lift feature maps at this stride (tiny CNN: 4)")
     parser.add_argument(
         "--referent-weight", type=float, default=0.0, help="supervise fusion=referent's referent (loss.referent_weight)"
     )
+    parser.add_argument(
+        "--train-eval", type=int, default=0, help="also score the first N train samples (does the probe underfit?)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="write the scores as JSON here")
+    parser.add_argument("--save", default=None, help="write the trained probe's state dict here (torch.save)")
     args = parser.parse_args()
 
     torch.manual_seed(args.seed)
@@ -291,6 +309,7 @@ def main() -> None:
         load_split(args.root, "train", grid, args.train_limit, args.stride),
         load_split(args.root, "val", grid, None, args.stride),
     )
+    seen = subset(train, args.train_eval) if args.train_eval else None
     if args.families:
         train["rows"] = [k for k, s in enumerate(train["samples"]) if s["family"] in args.families]
     model = Probe(
@@ -301,6 +320,7 @@ def main() -> None:
         object_colour=args.object_colour,
         heights=args.heights,
         dilations=tuple(args.dilations),
+        bev_channels=args.stem_channels,
     )
     criterion = RegionBCELoss(pos_weight=10.0, referent_weight=args.referent_weight, grid_extent_m=grid.extent_m)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
@@ -321,7 +341,9 @@ def main() -> None:
         schedule.step()
         if (step + 1) % max(1, args.steps // 3) == 0 or step + 1 == args.steps:
             history.append({"step": step + 1, "loss": loss.item(), **evaluate(model, val, tokenizer, grid)})
-            tqdm.write(json.dumps({k: round(v, 2) for k, v in history[-1].items()}))
+            if seen is not None:
+                history[-1]["train"] = evaluate(model, seen, tokenizer, grid)
+            tqdm.write(json.dumps(rounded(history[-1])))
     result = {
         "args": vars(args),
         "seconds": round(time.time() - start, 1),
@@ -329,6 +351,9 @@ def main() -> None:
         "history": history,
     }
     print(json.dumps(result["history"][-1]), f"{result['seconds']} s")
+    if args.save:
+        Path(args.save).parent.mkdir(parents=True, exist_ok=True)
+        torch.save(model.state_dict(), args.save)
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(json.dumps(result, indent=2))

@@ -40,11 +40,20 @@ def test_lifted_colour_is_the_views_colour_and_coverage_marks_the_cells_points_r
         assert torch.allclose(bands.sum(0), lifted[3], atol=1e-5)
 
 
+def test_a_subset_keeps_the_first_samples_and_the_observations_they_own() -> None:
+    from probe import subset
+
+    data = {"bev": torch.arange(3.0), "owner": torch.tensor([0, 0, 1, 1, 2]), "samples": list("abcde")}
+    first = subset(data, 3)
+    assert first["samples"] == ["a", "b", "c"] and first["owner"].tolist() == [0, 0, 1]
+    assert first["bev"].tolist() == [0.0, 1.0]
+
+
 def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
     out = tmp_path / "probe.json"
     command = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--steps", "3", "--batch", "4"]
     extra = ["--fusion", "referent", "--referent-weight", "1", "--object-colour", "--heights", "--dilations", "1", "2"]
-    extra += ["--out", str(out)]
+    extra += ["--stem-channels", "8", "--train-eval", "6", "--out", str(out), "--save", str(tmp_path / "probe.pt")]
     subprocess.run([*command, *extra], check=True, capture_output=True)
     result = json.loads(out.read_text())
     assert result["args"]["fusion"] == "referent" and result["args"]["referent_weight"] == 1.0
@@ -54,5 +63,8 @@ def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
     for key in ("all", "random_object", "located_1m"):
         assert 0.0 <= last[key] <= 100.0, key
     assert set(last) >= {"loss", "all", "landmark", "follows_swap", "corrupted_drop"}
+    assert all(0.0 <= h["train"]["all"] <= 100.0 for h in result["history"])  # --train-eval scores train samples
+    stem = torch.load(tmp_path / "probe.pt")["stem.0.weight"]
+    assert stem.shape == (8, 13, 3, 3)  # --stem-channels 8 over 5 + 3 object-colour + 5 height-band channels
     visible = result["named_object_visible"]
     assert visible["count"] > 0 and 0.0 <= visible["quarter"] <= visible["any"] <= 100.0
