@@ -48,36 +48,44 @@ from beacon.models.losses.region_bce import RegionBCELoss
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 
 #: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M,
-#: whether any pixel landed there, (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only, and
-#: (``--heights``) the fraction of the cell's pixels in each height band between HEIGHT_EDGES_M.
+#: whether any pixel landed there, (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only,
+#: (``--heights``) the fraction of the cell's pixels in each height band between HEIGHT_EDGES_M and (``--walls``)
+#: the fraction above WALL_M, lifted up to WALLS_Z_MAX_M instead of Z_MAX_M: no furniture of the catalogue is taller
+#: than WALL_M (wardrobes reach 2.1 m) and the walls reach the ceiling at 2.6 m, so only walls have such points.
 CHANNELS = 5
 OBJECT_CHANNELS = 3
 OBSTACLE_M = 0.3
 HEIGHT_EDGES_M = (0.3, 0.6, 0.9, 1.2, 1.6, 2.4)
 HEIGHT_CHANNELS = len(HEIGHT_EDGES_M) - 1
+WALL_M = 2.15
+Z_MAX_M = 2.0
+WALLS_Z_MAX_M = 2.5
 #: The registered fusion components the probe can train (``--fusion``).
 FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion}
 
 
-def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1) -> torch.Tensor:
-    """rgb, depth, intrinsics, cam_to_agent of a batch -> (B, 13, G, G) lifted colour, obstacle fraction, coverage,
-    the obstacle pixels' colour (0 where a cell has none) and the height-band fractions, from feature maps at
-    ``stride`` (the pixels' mean over each stride × stride block; the tiny CNN's stride is 4)."""
+def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1, z_max: float = Z_MAX_M) -> torch.Tensor:
+    """rgb, depth, intrinsics, cam_to_agent of a batch -> (B, 14, G, G) lifted colour, obstacle fraction, coverage,
+    the obstacle pixels' colour (0 where a cell has none), the height-band fractions and the fraction above WALL_M,
+    from the points up to ``z_max`` and feature maps at ``stride`` (the pixels' mean over each stride × stride
+    block; the tiny CNN's stride is 4)."""
     rgb = batch["rgb"].float().flatten(0, 1) / 255.0  # (B·V, 3, H, W)
     points = unproject_depth(batch["depth"].float(), batch["intrinsics"], batch["cam_to_agent"])
     height = points[..., 2].flatten(0, 1)[:, None]  # (B·V, 1, H, W)
     obstacle = (height > OBSTACLE_M).float()
     bands = torch.cat([((height >= lo) & (height < hi)).float() for lo, hi in pairwise(HEIGHT_EDGES_M)], dim=1)
-    features = torch.cat([rgb, obstacle, torch.ones_like(obstacle), rgb * obstacle, bands], dim=1)
+    wall = (height > WALL_M).float()
+    features = torch.cat([rgb, obstacle, torch.ones_like(obstacle), rgb * obstacle, bands, wall], dim=1)
     if stride > 1:
         features = nn.functional.avg_pool2d(features, stride)
-    lifted = lift_to_bev(features, batch["depth"], batch["intrinsics"], batch["cam_to_agent"], grid)
+    z_range = (-0.1, z_max)
+    lifted = lift_to_bev(features, batch["depth"], batch["intrinsics"], batch["cam_to_agent"], grid, z_range)
     fraction = lifted[:, 3:4]
     object_colour = torch.where(fraction > 0, lifted[:, 5:8] / fraction.clamp_min(1e-6), torch.zeros_like(fraction))
     return torch.cat([lifted[:, :5], object_colour, lifted[:, 8:]], dim=1)
 
 
-def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: int) -> dict:
+def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: int, z_max: float = Z_MAX_M) -> dict:
     """Every sample of ``split`` with its observation's lifted features (each observation lifted once)."""
     dataset = open_split(root, split)
     count = len(dataset) if limit is None else min(limit, len(dataset))
@@ -86,7 +94,7 @@ def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: 
         sample = dataset[index]
         observation = dataset.locate(index)[0]
         if observation != last:
-            bev.append(lift_observation_features(collate([sample]), grid, stride)[0].half())
+            bev.append(lift_observation_features(collate([sample]), grid, stride, z_max)[0].half())
             last = observation
         owner.append(len(bev) - 1)
         samples.append(
@@ -160,7 +168,7 @@ class TextEncoder(nn.Module):
 
 
 class Probe(nn.Module):
-    """lifted F_BEV (B, 13, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the fusion's referent).
+    """lifted F_BEV (B, 14, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the fusion's referent).
 
     The stem is a 3×3 conv then one ReLU + 3×3 conv per entry of ``dilations`` (``(1,)``: two convolutions, a
     receptive field of 5 cells = 1 m; ``(1, 2, 4)``: 15 cells = 3 m, wide enough to see a sofa's whole footprint)."""
@@ -173,6 +181,7 @@ class Probe(nn.Module):
         fusion: str,
         object_colour: bool = False,
         heights: bool = False,
+        walls: bool = False,
         dilations: tuple[int, ...] = (1,),
         width: int = 128,
         bev_channels: int = 32,
@@ -183,6 +192,7 @@ class Probe(nn.Module):
         self.inputs += list(range(CHANNELS, CHANNELS + OBJECT_CHANNELS)) if object_colour else []
         first_band = CHANNELS + OBJECT_CHANNELS
         self.inputs += list(range(first_band, first_band + HEIGHT_CHANNELS)) if heights else []
+        self.inputs += [first_band + HEIGHT_CHANNELS] if walls else []
         stem = [nn.Conv2d(len(self.inputs), bev_channels, 3, padding=1)]
         for dilation in dilations:
             stem += [nn.ReLU(), nn.Conv2d(bev_channels, bev_channels, 3, padding=dilation, dilation=dilation)]
@@ -288,6 +298,9 @@ def main() -> None:
     parser.add_argument("--no-colour", action="store_true", help="zero the colour channels of F_BEV")
     parser.add_argument("--object-colour", action="store_true", help="add the obstacle pixels' colour to F_BEV")
     parser.add_argument("--heights", action="store_true", help="add the height-band fractions to F_BEV")
+    parser.add_argument(
+        "--walls", action="store_true", help=f"lift up to {WALLS_Z_MAX_M} m and add the fraction above {WALL_M} m"
+    )
     parser.add_argument("--dilations", type=int, nargs="+", default=[1], help="the stem's convolutions after the first")
     parser.add_argument("--stem-channels", type=int, default=32, help="the stem's width (F_BEV channels)")
     parser.add_argument("--stride", type=int, default=1, help="lift feature maps at this stride (tiny CNN: 4)")
@@ -304,10 +317,11 @@ def main() -> None:
 
     torch.manual_seed(args.seed)
     grid = BEVGrid(6.4, 0.2)
+    z_max = WALLS_Z_MAX_M if args.walls else Z_MAX_M
     tokenizer = build_tokenizer()
     train, val = (
-        load_split(args.root, "train", grid, args.train_limit, args.stride),
-        load_split(args.root, "val", grid, None, args.stride),
+        load_split(args.root, "train", grid, args.train_limit, args.stride, z_max),
+        load_split(args.root, "val", grid, None, args.stride, z_max),
     )
     seen = subset(train, args.train_eval) if args.train_eval else None
     if args.families:
@@ -319,6 +333,7 @@ def main() -> None:
         args.fusion,
         object_colour=args.object_colour,
         heights=args.heights,
+        walls=args.walls,
         dilations=tuple(args.dilations),
         bev_channels=args.stem_channels,
     )

@@ -35,9 +35,28 @@ def test_lifted_colour_is_the_views_colour_and_coverage_marks_the_cells_points_r
         assert raised.any() and torch.allclose(lifted[5][raised], torch.ones(int(raised.sum())), atol=1e-5)
         assert lifted[6:8].abs().max() == 0 and lifted[5][~raised].abs().max() == 0
         # the height bands partition the raised points (the lift keeps heights below 2.0 m, inside the last band)
-        bands = lifted[8:]
+        bands = lifted[8:13]
         assert bands.shape[0] == 5 and (bands >= 0).all()
         assert torch.allclose(bands.sum(0), lifted[3], atol=1e-5)
+        assert lifted.shape[0] == 14
+        if stride == 1:  # no point above 2.15 m is lifted up to 2.0 m (a pooled 4 × 4 block can mix them in)
+            assert lifted[13].abs().max() == 0
+
+
+def test_lifted_up_to_the_wall_tops_only_walls_reach_above_the_tallest_furniture(tiny_dataset) -> None:
+    from probe import WALL_M, WALLS_Z_MAX_M, lift_observation_features
+
+    from beacon.sim.procedural.catalogue import CATEGORIES
+
+    assert max(c.height[1] for c in CATEGORIES) < WALL_M < WALLS_Z_MAX_M
+    grid = BEVGrid(6.4, 0.2)
+    batch = collate([open_split(tiny_dataset, "val")[k] for k in range(4)])
+    low, high = lift_observation_features(batch, grid), lift_observation_features(batch, grid, z_max=WALLS_Z_MAX_M)
+    wall = high[:, 13]
+    assert (wall > 0).any() and (wall <= high[:, 3] + 1e-5).all()  # wall points are raised points
+    # lifting higher adds points only: every cell the low lift covers is covered, and the new ones hold wall points
+    newly = (high[:, 4] > 0) & (low[:, 4] == 0)
+    assert not ((low[:, 4] > 0) & (high[:, 4] == 0)).any() and (wall[newly] > 0).all()
 
 
 def test_a_subset_keeps_the_first_samples_and_the_observations_they_own() -> None:
