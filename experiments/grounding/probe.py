@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import time
 from itertools import pairwise
 from pathlib import Path
@@ -46,6 +47,7 @@ from beacon.models.heads.grid_argmax import argmax_xy
 from beacon.models.kinds import FusionOutput, HeadOutput
 from beacon.models.losses.region_bce import RegionBCELoss
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
+from beacon.sim.procedural.catalogue import CATEGORIES
 
 #: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M,
 #: whether any pixel landed there, (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only,
@@ -213,6 +215,22 @@ class Probe(nn.Module):
         return HeadOutput("heatmap", logits=fused)
 
 
+def first_named_category(instruction: str) -> str | None:
+    """The catalogue category an instruction names first ("between the red sofa and the lamp" -> "sofa"), or None."""
+    found = [(m.start(), c.name) for c in CATEGORIES if (m := re.search(rf"\b{c.name}\b", instruction))]
+    return min(found)[1] if found else None
+
+
+def located_by_category(located: torch.Tensor, samples: list[dict]) -> dict:
+    """Per category of the first named object: {"located": % of slot-0 locations within 1 m of it, "count": n}."""
+    names = [first_named_category(s["instruction"]) if s["referred_xy"] else None for s in samples]
+    out = {}
+    for name in sorted({n for n in names if n}):
+        referred = [s["referred_xy"] if n == name else None for s, n in zip(samples, names, strict=True)]
+        out[name] = {"located": located_share(located, referred, 1.0), "count": names.count(name)}
+    return out
+
+
 def tokenize(tokenizer, instructions: list[str]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     rows = [
         tokenizer(t, add_special_tokens=False)["input_ids"] + [tokenizer.convert_tokens_to_ids(NAV_TOKEN)]
@@ -257,7 +275,8 @@ def predict(
 
 def evaluate(model: Probe, data: dict, tokenizer, grid: BEVGrid) -> dict:
     """GeoAcc (all and per family), random-object chance, follows_swap, the corrupted-reference drop and, for a
-    fusion with a referent, ``located_1m``: how often its slot 0 lies within 1 m of the first referred object."""
+    fusion with a referent, ``located_1m``: how often its slot 0 lies within 1 m of the first referred object, and
+    that share per category of the object (``located_by_category``)."""
     samples = data["samples"]
     target = torch.tensor(np.stack([s["target_xy"] for s in samples]))
     traversable = torch.stack([s["traversable"] for s in samples])
@@ -283,6 +302,7 @@ def evaluate(model: Probe, data: dict, tokenizer, grid: BEVGrid) -> dict:
     out["corrupted_drop"] = corrupted_diagnostic(result, grid).get("drop", float("nan"))
     if not located.isnan().all():
         out["located_1m"] = located_share(located, [s["referred_xy"] for s in samples], 1.0)
+        out["located_by_category"] = located_by_category(located, samples)
     return out
 
 
@@ -313,6 +333,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="write the scores as JSON here")
     parser.add_argument("--save", default=None, help="write the trained probe's state dict here (torch.save)")
+    parser.add_argument("--load", default=None, help="start from a --save'd state dict (with --steps 0: only score it)")
     args = parser.parse_args()
 
     torch.manual_seed(args.seed)
@@ -323,7 +344,6 @@ def main() -> None:
         load_split(args.root, "train", grid, args.train_limit, args.stride, z_max),
         load_split(args.root, "val", grid, None, args.stride, z_max),
     )
-    seen = subset(train, args.train_eval) if args.train_eval else None
     if args.families:
         train["rows"] = [k for k, s in enumerate(train["samples"]) if s["family"] in args.families]
     model = Probe(
@@ -337,9 +357,17 @@ def main() -> None:
         dilations=tuple(args.dilations),
         bev_channels=args.stem_channels,
     )
+    if args.load:
+        model.load_state_dict(torch.load(args.load))
+    seen = subset(train, args.train_eval) if args.train_eval else None
+
+    def score(step: int, **extra) -> dict:
+        scores = {"step": step, **extra, **evaluate(model, val, tokenizer, grid)}
+        return scores | ({"train": evaluate(model, seen, tokenizer, grid)} if seen is not None else {})
+
     criterion = RegionBCELoss(pos_weight=10.0, referent_weight=args.referent_weight, grid_extent_m=grid.extent_m)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
-    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=max(1, args.steps), pct_start=0.05)
     generator = torch.Generator().manual_seed(args.seed)
     start, history = time.time(), []
     for step in tqdm(range(args.steps), desc="probe"):
@@ -355,10 +383,10 @@ def main() -> None:
         optimiser.step()
         schedule.step()
         if (step + 1) % max(1, args.steps // 3) == 0 or step + 1 == args.steps:
-            history.append({"step": step + 1, "loss": loss.item(), **evaluate(model, val, tokenizer, grid)})
-            if seen is not None:
-                history[-1]["train"] = evaluate(model, seen, tokenizer, grid)
+            history.append(score(step + 1, loss=loss.item()))
             tqdm.write(json.dumps(rounded(history[-1])))
+    if not history:  # --steps 0: score the loaded (or freshly initialised) probe
+        history.append(score(0))
     result = {
         "args": vars(args),
         "seconds": round(time.time() - start, 1),

@@ -68,12 +68,37 @@ def test_a_subset_keeps_the_first_samples_and_the_observations_they_own() -> Non
     assert first["bev"].tolist() == [0.0, 1.0]
 
 
-def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
-    out = tmp_path / "probe.json"
-    command = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--steps", "3", "--batch", "4"]
-    extra = ["--fusion", "referent", "--referent-weight", "1", "--object-colour", "--heights", "--dilations", "1", "2"]
-    extra += ["--stem-channels", "8", "--train-eval", "6", "--out", str(out), "--save", str(tmp_path / "probe.pt")]
-    subprocess.run([*command, *extra], check=True, capture_output=True)
+def test_the_first_named_category_is_the_earliest_whole_word_match() -> None:
+    from probe import first_named_category
+
+    assert first_named_category("go between the red armchair and the chair") == "armchair"
+    assert first_named_category("stand left of the black tv stand") == "tv stand"
+    assert first_named_category("turn left and move forward 2 meters") is None
+
+
+def test_located_by_category_counts_each_named_objects_samples() -> None:
+    from probe import located_by_category
+
+    samples = [
+        {"instruction": "go behind the chair", "referred_xy": [[1.0, 0.0]]},
+        {"instruction": "go behind the red chair", "referred_xy": [[2.0, 0.0]]},
+        {"instruction": "walk to the space between the lamp and the chair", "referred_xy": [[0.0, 3.0], [1.0, 1.0]]},
+        {"instruction": "turn left", "referred_xy": []},
+    ]
+    located = torch.tensor([[1.5, 0.0], [0.0, 0.0], [0.0, 2.5], [9.0, 9.0]])  # hit, miss (2 m off), hit, no object
+    assert located_by_category(located, samples) == {
+        "chair": {"located": 50.0, "count": 2},
+        "lamp": {"located": 100.0, "count": 1},
+    }
+
+
+def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_same(tmp_path, tiny_dataset) -> None:
+    out, again, weights = tmp_path / "probe.json", tmp_path / "again.json", tmp_path / "probe.pt"
+    base = [sys.executable, str(PROBE), "--root", str(tiny_dataset)]
+    probe = ["--fusion", "referent", "--referent-weight", "1", "--object-colour", "--heights", "--dilations", "1", "2"]
+    probe += ["--stem-channels", "8"]
+    train = ["--steps", "3", "--batch", "4", "--train-eval", "6", "--out", str(out), "--save", str(weights)]
+    subprocess.run([*base, *probe, *train], check=True, capture_output=True)
     result = json.loads(out.read_text())
     assert result["args"]["fusion"] == "referent" and result["args"]["referent_weight"] == 1.0
     assert result["args"]["heights"] and result["args"]["dilations"] == [1, 2]
@@ -81,9 +106,16 @@ def test_a_short_probe_run_writes_its_scores(tmp_path, tiny_dataset) -> None:
     last = result["history"][-1]
     for key in ("all", "random_object", "located_1m"):
         assert 0.0 <= last[key] <= 100.0, key
-    assert set(last) >= {"loss", "all", "landmark", "follows_swap", "corrupted_drop"}
+    assert set(last) >= {"loss", "all", "landmark", "follows_swap", "corrupted_drop", "located_by_category"}
     assert all(0.0 <= h["train"]["all"] <= 100.0 for h in result["history"])  # --train-eval scores train samples
-    stem = torch.load(tmp_path / "probe.pt")["stem.0.weight"]
+    stem = torch.load(weights)["stem.0.weight"]
     assert stem.shape == (8, 13, 3, 3)  # --stem-channels 8 over 5 + 3 object-colour + 5 height-band channels
     visible = result["named_object_visible"]
     assert visible["count"] > 0 and 0.0 <= visible["quarter"] <= visible["any"] <= 100.0
+    # the saved probe scored again (--load, --steps 0) gives the trained run's last scores
+    subprocess.run([*base, *probe, "--steps", "0", "--load", str(weights), "--out", str(again)], check=True)
+    scored = json.loads(again.read_text())["history"]
+    assert [h["step"] for h in scored] == [0]
+    assert {k: v for k, v in scored[0].items() if k != "step"} == {
+        k: v for k, v in last.items() if k not in ("step", "loss", "train")
+    }
