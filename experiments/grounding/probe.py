@@ -53,7 +53,9 @@ from beacon.sim.procedural.catalogue import CATEGORIES
 #: whether any pixel landed there, (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only,
 #: (``--heights``) the fraction of the cell's pixels in each height band between HEIGHT_EDGES_M and (``--walls``)
 #: the fraction above WALL_M, lifted up to WALLS_Z_MAX_M instead of Z_MAX_M: no furniture of the catalogue is taller
-#: than WALL_M (wardrobes reach 2.1 m) and the walls reach the ceiling at 2.6 m, so only walls have such points.
+#: than WALL_M (wardrobes reach 2.1 m) and the walls reach the ceiling at 2.6 m, so only walls have such points;
+#: and, lifted only for ``--categories`` (generator procedural-6 and later), the fraction of the cell's pixels that
+#: show each catalogue category (the simulator's own labels: an oracle, not something a model could see).
 CHANNELS = 5
 OBJECT_CHANNELS = 3
 OBSTACLE_M = 0.3
@@ -62,6 +64,7 @@ HEIGHT_CHANNELS = len(HEIGHT_EDGES_M) - 1
 WALL_M = 2.15
 Z_MAX_M = 2.0
 WALLS_Z_MAX_M = 2.5
+CATEGORY_CHANNELS = len(CATEGORIES)
 #: The registered fusion components the probe can train (``--fusion``).
 FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion}
 
@@ -70,14 +73,19 @@ def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1, z_max
     """rgb, depth, intrinsics, cam_to_agent of a batch -> (B, 14, G, G) lifted colour, obstacle fraction, coverage,
     the obstacle pixels' colour (0 where a cell has none), the height-band fractions and the fraction above WALL_M,
     from the points up to ``z_max`` and feature maps at ``stride`` (the pixels' mean over each stride × stride
-    block; the tiny CNN's stride is 4)."""
+    block; the tiny CNN's stride is 4); with the batch's ``category`` maps (B, V, H, W) uint8 (0 = none, k =
+    CATEGORIES[k − 1]), CATEGORY_CHANNELS more: the fraction of the cell's pixels of each category."""
     rgb = batch["rgb"].float().flatten(0, 1) / 255.0  # (B·V, 3, H, W)
     points = unproject_depth(batch["depth"].float(), batch["intrinsics"], batch["cam_to_agent"])
     height = points[..., 2].flatten(0, 1)[:, None]  # (B·V, 1, H, W)
     obstacle = (height > OBSTACLE_M).float()
     bands = torch.cat([((height >= lo) & (height < hi)).float() for lo, hi in pairwise(HEIGHT_EDGES_M)], dim=1)
     wall = (height > WALL_M).float()
-    features = torch.cat([rgb, obstacle, torch.ones_like(obstacle), rgb * obstacle, bands, wall], dim=1)
+    features = [rgb, obstacle, torch.ones_like(obstacle), rgb * obstacle, bands, wall]
+    if "category" in batch:
+        one_hot = nn.functional.one_hot(batch["category"].long().flatten(0, 1), CATEGORY_CHANNELS + 1)
+        features.append(one_hot[..., 1:].permute(0, 3, 1, 2).float())
+    features = torch.cat(features, dim=1)
     if stride > 1:
         features = nn.functional.avg_pool2d(features, stride)
     z_range = (-0.1, z_max)
@@ -87,8 +95,17 @@ def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1, z_max
     return torch.cat([lifted[:, :5], object_colour, lifted[:, 8:]], dim=1)
 
 
-def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: int, z_max: float = Z_MAX_M) -> dict:
-    """Every sample of ``split`` with its observation's lifted features (each observation lifted once)."""
+def load_split(
+    root: str,
+    split: str,
+    grid: BEVGrid,
+    limit: int | None,
+    stride: int,
+    z_max: float = Z_MAX_M,
+    categories: bool = False,
+) -> dict:
+    """Every sample of ``split`` with its observation's lifted features (each observation lifted once; with
+    ``categories``, the category channels too)."""
     dataset = open_split(root, split)
     count = len(dataset) if limit is None else min(limit, len(dataset))
     bev, owner, samples, last = [], [], [], None
@@ -96,7 +113,12 @@ def load_split(root: str, split: str, grid: BEVGrid, limit: int | None, stride: 
         sample = dataset[index]
         observation = dataset.locate(index)[0]
         if observation != last:
-            bev.append(lift_observation_features(collate([sample]), grid, stride, z_max)[0].half())
+            batch = collate([sample])
+            if categories:
+                if sample["category"] is None:
+                    raise SystemExit(f"{root} stores no category maps (generator procedural-6 and later): rebuild it")
+                batch["category"] = torch.from_numpy(sample["category"])[None]
+            bev.append(lift_observation_features(batch, grid, stride, z_max)[0].half())
             last = observation
         owner.append(len(bev) - 1)
         samples.append(
@@ -170,7 +192,7 @@ class TextEncoder(nn.Module):
 
 
 class Probe(nn.Module):
-    """lifted F_BEV (B, 14, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the fusion's referent).
+    """lifted F_BEV (B, 14 or 28, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the referent).
 
     The stem is a 3×3 conv then one ReLU + 3×3 conv per entry of ``dilations`` (``(1,)``: two convolutions, a
     receptive field of 5 cells = 1 m; ``(1, 2, 4)``: 15 cells = 3 m, wide enough to see a sofa's whole footprint)."""
@@ -184,6 +206,7 @@ class Probe(nn.Module):
         object_colour: bool = False,
         heights: bool = False,
         walls: bool = False,
+        categories: bool = False,
         dilations: tuple[int, ...] = (1,),
         width: int = 128,
         bev_channels: int = 32,
@@ -195,6 +218,8 @@ class Probe(nn.Module):
         first_band = CHANNELS + OBJECT_CHANNELS
         self.inputs += list(range(first_band, first_band + HEIGHT_CHANNELS)) if heights else []
         self.inputs += [first_band + HEIGHT_CHANNELS] if walls else []
+        first_category = first_band + HEIGHT_CHANNELS + 1
+        self.inputs += list(range(first_category, first_category + CATEGORY_CHANNELS)) if categories else []
         stem = [nn.Conv2d(len(self.inputs), bev_channels, 3, padding=1)]
         for dilation in dilations:
             stem += [nn.ReLU(), nn.Conv2d(bev_channels, bev_channels, 3, padding=dilation, dilation=dilation)]
@@ -321,6 +346,9 @@ def main() -> None:
     parser.add_argument(
         "--walls", action="store_true", help=f"lift up to {WALLS_Z_MAX_M} m and add the fraction above {WALL_M} m"
     )
+    parser.add_argument(
+        "--categories", action="store_true", help="add the simulator's per-cell category fractions (an oracle)"
+    )
     parser.add_argument("--dilations", type=int, nargs="+", default=[1], help="the stem's convolutions after the first")
     parser.add_argument("--stem-channels", type=int, default=32, help="the stem's width (F_BEV channels)")
     parser.add_argument("--stride", type=int, default=1, help="lift feature maps at this stride (tiny CNN: 4)")
@@ -341,8 +369,8 @@ def main() -> None:
     z_max = WALLS_Z_MAX_M if args.walls else Z_MAX_M
     tokenizer = build_tokenizer()
     train, val = (
-        load_split(args.root, "train", grid, args.train_limit, args.stride, z_max),
-        load_split(args.root, "val", grid, None, args.stride, z_max),
+        load_split(args.root, "train", grid, args.train_limit, args.stride, z_max, args.categories),
+        load_split(args.root, "val", grid, None, args.stride, z_max, args.categories),
     )
     if args.families:
         train["rows"] = [k for k, s in enumerate(train["samples"]) if s["family"] in args.families]
@@ -354,6 +382,7 @@ def main() -> None:
         object_colour=args.object_colour,
         heights=args.heights,
         walls=args.walls,
+        categories=args.categories,
         dilations=tuple(args.dilations),
         bev_channels=args.stem_channels,
     )

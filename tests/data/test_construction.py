@@ -155,3 +155,26 @@ def test_invalid_rendered_depth_is_zeroed_and_counted_by_the_pipeline() -> None:
     assert constructed is not None and BrokenDepth.renders > 1  # the observation and its window
     assert constructed.invalid_depth == 3 * BrokenDepth.renders
     assert np.isfinite(constructed.observation.depth).all() and (constructed.observation.depth >= 0).all()
+
+
+def test_category_map_numbers_each_instance_by_the_catalogue_and_refuses_unknown_names() -> None:
+    from beacon.data.construction import CATEGORY_NAMES, category_map
+
+    instance = np.array([[[3, 3, 7], [-1, 9, 7]]], dtype=np.int32)  # one 2 × 3 view
+    observation = Observation(
+        rgb=np.zeros((1, 2, 3, 3), np.uint8),
+        depth=np.ones((1, 2, 3), np.float32),
+        intrinsics=np.eye(3)[None],
+        cam_to_agent=np.eye(4)[None],
+        instance=instance,
+        instance_classes={3: "furniture", 7: "furniture", 9: "wall"},
+        instance_categories={3: "sofa", 7: "lamp"},
+    )
+    sofa, lamp = 1 + CATEGORY_NAMES.index("sofa"), 1 + CATEGORY_NAMES.index("lamp")
+    expected = np.array([[[sofa, sofa, lamp], [0, 0, lamp]]], dtype=np.uint8)
+    assert np.array_equal(category_map(observation), expected)
+    observation.instance_categories = {3: "throne"}
+    with pytest.raises(ValueError, match="throne"):
+        category_map(observation)
+    observation.instance = None  # a simulator without instance ids: every pixel 0
+    assert not category_map(observation).any()

@@ -12,6 +12,7 @@ import pytest
 
 from beacon.data import DatasetError, open_split
 from beacon.data.build import scene_quotas
+from beacon.data.construction import CATEGORY_NAMES
 from beacon.data.store import manifest_fingerprint, read_manifest
 from beacon.data.verify import verify
 from beacon.geometry import BEVGrid
@@ -48,12 +49,15 @@ def test_sample_schema(tiny_dataset) -> None:
         "target_xy": ((2,), np.float32),
         "traversable": ((g, g), np.bool_),
         "region_mask": ((g, g), np.bool_),
+        "category": ((4, 112, 112), np.uint8),
     }
     for key, (shape, dtype) in expected.items():
         assert sample[key].shape == shape and sample[key].dtype == dtype, key
     assert isinstance(sample["instruction"], str) and sample["stage1_answer"].startswith("Move towards the ")
     assert isinstance(sample["occluded"], bool) and sample["sample_id"] and sample["scene_id"].startswith("val-")
     assert (sample["depth"] >= 0).all() and sample["depth"].max() > 0.5
+    assert sample["category"].max() <= len(CATEGORY_NAMES) and (sample["depth"][sample["category"] > 0] > 0).all()
+    assert any(dataset[k]["category"].any() for k in range(len(dataset)))
     with pytest.raises(IndexError):
         dataset[len(dataset)]
 

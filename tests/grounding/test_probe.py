@@ -59,6 +59,24 @@ def test_lifted_up_to_the_wall_tops_only_walls_reach_above_the_tallest_furniture
     assert not ((low[:, 4] > 0) & (high[:, 4] == 0)).any() and (wall[newly] > 0).all()
 
 
+def test_category_channels_are_each_cells_share_of_pixels_showing_that_category(tiny_dataset) -> None:
+    from probe import CATEGORY_CHANNELS, lift_observation_features
+
+    grid = BEVGrid(6.4, 0.2)
+    sample = open_split(tiny_dataset, "val")[0]
+    batch = collate([sample])
+    batch["category"] = torch.from_numpy(sample["category"])[None]
+    lifted = lift_observation_features(batch, grid)[0]
+    plain = lift_observation_features(collate([sample]), grid)[0]
+    assert lifted.shape[0] == plain.shape[0] + CATEGORY_CHANNELS and torch.equal(lifted[:14], plain)
+    shares, covered = lifted[14:], lifted[4] > 0
+    assert (shares >= 0).all() and (shares.sum(0) <= 1 + 1e-5).all() and shares[:, ~covered].abs().max() == 0
+    assert shares.sum(0).max() > 0.5  # some cell is mostly furniture
+    batch["category"] = torch.full_like(batch["category"], 3)  # every pixel the third category
+    uniform = lift_observation_features(batch, grid)[0]
+    assert torch.allclose(uniform[14 + 2], covered.float()) and uniform[14:16].abs().max() == 0
+
+
 def test_a_subset_keeps_the_first_samples_and_the_observations_they_own() -> None:
     from probe import subset
 

@@ -165,3 +165,43 @@ def test_traversable_map_matches_clearance() -> None:
     x, y = grid.extent_m - (i + 0.5) * grid.cell_m, grid.extent_m - (j + 0.5) * grid.cell_m
     world = (pose.x + np.cos(0.4) * x - np.sin(0.4) * y, pose.y + np.sin(0.4) * x + np.cos(0.4) * y)
     assert traversable[i, j] == (scene.static_clearance(np.array([world]))[0] > AGENT_RADIUS)
+
+
+def test_category_maps_label_each_pixel_with_the_category_of_the_object_it_lands_in() -> None:
+    import torch
+
+    from beacon.data.construction import CATEGORY_NAMES, category_map
+    from beacon.geometry import unproject_depth
+
+    scene = generate_scene(4)
+    free = np.argwhere(scene.world_grid(0.1))
+    xy = (free[len(free) // 2] + 0.5) * 0.1
+    pose = Pose(float(xy[0]), float(xy[1]), 0.3)
+    observation = Renderer(scene, RigSpec(size=48)).render(pose)
+    categories = category_map(observation)
+    assert categories.shape == observation.depth.shape and categories.dtype == np.uint8
+    assert (categories > 0).any()
+    points = unproject_depth(
+        torch.as_tensor(observation.depth),
+        torch.as_tensor(observation.intrinsics),
+        torch.as_tensor(observation.cam_to_agent),
+    ).numpy()
+    for value in np.unique(categories[categories > 0]):
+        name = CATEGORY_NAMES[value - 1]
+        world = pose.agent_to_world(points[categories == value][:, :2])
+        height = points[categories == value][:, 2]
+        inside = np.zeros(len(world), dtype=bool)
+        for obj in (o for o in scene.objects if o.category == name):
+            inside |= (
+                (world[:, 0] >= obj.x0 - 0.02)
+                & (world[:, 0] <= obj.x1 + 0.02)
+                & (world[:, 1] >= obj.y0 - 0.02)
+                & (world[:, 1] <= obj.y1 + 0.02)
+                & (height <= obj.height + 0.02)
+            )
+        assert inside.all(), f"{name}: {int((~inside).sum())} of {len(inside)} pixels outside every {name}"
+    # the rest is floor, wall, ceiling or a pedestrian
+    rest = {
+        observation.instance_classes.get(int(i), "nothing") for i in np.unique(observation.instance[categories == 0])
+    }
+    assert rest <= {"floor", "wall", "ceiling", "pedestrian", "nothing"}

@@ -21,9 +21,13 @@ from scipy.ndimage import binary_dilation
 from beacon.data.stage1 import answer
 from beacon.data.validate import sanitise_depth
 from beacon.geometry import BEVGrid, geodesic_distance, project_points, unproject_depth
+from beacon.sim.procedural.catalogue import CATEGORIES
 from beacon.sim.protocol import Episode, Observation, Pose, Simulator
 
 OCCLUDER_CLASSES = ("wall", "furniture", "pedestrian")
+#: What a stored ``category`` map numbers: a pixel's value k ≥ 1 is CATEGORY_NAMES[k − 1]; 0 is anything else
+#: (floor, wall, ceiling, a pedestrian, nothing, or every pixel of a simulator that reports no categories).
+CATEGORY_NAMES = tuple(category.name for category in CATEGORIES)
 
 
 @dataclass(frozen=True)
@@ -281,6 +285,19 @@ def construct_observation(
         observation, oracle, records, masks, visible_pedestrians(observation), invalid_depth=invalid_depth
     )
     return constructed, rejected
+
+
+def category_map(observation: Observation) -> np.ndarray:
+    """(V, H, W) uint8: the furniture category seen at each pixel, numbered as :data:`CATEGORY_NAMES` (0 = none)."""
+    categories = np.zeros(observation.depth.shape, dtype=np.uint8)
+    if observation.instance is None:
+        return categories
+    unknown = sorted(set(observation.instance_categories.values()) - set(CATEGORY_NAMES))
+    if unknown:
+        raise ValueError(f"instance categories {unknown} are not in the catalogue's {list(CATEGORY_NAMES)}")
+    for instance, name in observation.instance_categories.items():
+        categories[observation.instance == instance] = 1 + CATEGORY_NAMES.index(name)
+    return categories
 
 
 def visible_pedestrians(observation: Observation) -> list[list[float]]:

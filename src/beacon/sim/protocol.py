@@ -43,7 +43,8 @@ class Observation:
     rgb (V, H, W, 3) uint8, depth (V, H, W) float32 z-depth metres (0 = invalid), intrinsics (V, 3, 3),
     cam_to_agent (V, 4, 4), instance (V, H, W) int32 id of the primitive seen per pixel (−1 = nothing; used
     for occlusion causes), and each id's class in ``instance_classes`` ("wall", "furniture", "pedestrian",
-    "floor", "ceiling").
+    "floor", "ceiling"), and ``instance_categories`` the furniture category of each furniture id where the simulator
+    knows it (the procedural catalogue's names; empty otherwise).
     """
 
     rgb: np.ndarray
@@ -52,6 +53,7 @@ class Observation:
     cam_to_agent: np.ndarray
     instance: np.ndarray | None = None
     instance_classes: dict[int, str] = field(default_factory=dict)
+    instance_categories: dict[int, str] = field(default_factory=dict)
 
 
 @dataclass

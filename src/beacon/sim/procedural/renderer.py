@@ -167,6 +167,7 @@ class Renderer:
             cam_to_agent=cam_to_agent.numpy(),
             instance=inst.numpy().astype(np.int32),
             instance_classes={**self.scene.instance_classes, FLOOR_INSTANCE: "floor", CEILING_INSTANCE: "ceiling"},
+            instance_categories=self.scene.instance_categories,
         )
 
     def _cylinders(self, timestep: int) -> dict[str, torch.Tensor]:

@@ -83,6 +83,7 @@ class Scene:
     pedestrians: list[Pedestrian]
     static: Primitives
     instance_classes: dict[int, str] = field(default_factory=dict)
+    instance_categories: dict[int, str] = field(default_factory=dict)
     floor_colours: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     @property
@@ -243,7 +244,11 @@ def _furniture_boxes(obj: SceneObject, rng: np.random.Generator) -> list[tuple[n
 
 
 def _static_primitives(
-    layout: Layout, objects: list[SceneObject], rng: np.random.Generator, instance_classes: dict[int, str]
+    layout: Layout,
+    objects: list[SceneObject],
+    rng: np.random.Generator,
+    instance_classes: dict[int, str],
+    instance_categories: dict[int, str],
 ) -> Primitives:
     box_min, box_max, box_colour, box_pattern, box_instance = [], [], [], [], []
     cyl_center, cyl_radius, cyl_z, cyl_colour, cyl_pattern, cyl_instance = [], [], [], [], [], []
@@ -260,6 +265,7 @@ def _static_primitives(
     for obj in objects:
         instance = base + obj.index
         instance_classes[instance] = "furniture"
+        instance_categories[instance] = obj.category
         colour = np.array(COLOURS[obj.colour])
         pattern = 1 + obj.index % 3
         if CATEGORY_BY_NAME[obj.category].shape == "cylinder":
@@ -297,9 +303,10 @@ def generate_scene(seed: int, num_pedestrians: tuple[int, int] = (1, 4), timeste
     layout = generate_layout(rng)
     objects = _place_furniture(layout, rng)
     instance_classes: dict[int, str] = {}
-    static = _static_primitives(layout, objects, rng, instance_classes)
+    instance_categories: dict[int, str] = {}
+    static = _static_primitives(layout, objects, rng, instance_classes, instance_categories)
     floor_colours = rng.uniform(0.35, 0.75, (len(layout.rooms), 3)) * np.array([1.0, 0.85, 0.7])
-    scene = Scene(seed, layout, objects, [], static, instance_classes, floor_colours)
+    scene = Scene(seed, layout, objects, [], static, instance_classes, instance_categories, floor_colours)
     from beacon.sim.procedural.pedestrians import simulate_pedestrians
 
     count = int(rng.integers(num_pedestrians[0], num_pedestrians[1] + 1))
