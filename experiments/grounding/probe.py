@@ -17,6 +17,8 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
         --dilations 1 2 4                                           # + category cues: height bands, a 3 m stem
     python experiments/grounding/probe.py ... --stem-channels 96 --train-eval 1200 --save probe.pt
                                              # a wider stem; score 1200 train samples too; keep the weights
+    python experiments/grounding/probe.py ... --categories   # + the simulator's category labels (an oracle input)
+    python experiments/grounding/probe.py ... --match-scale 8   # a sharper referent match (learns much faster)
 """
 
 from __future__ import annotations
@@ -45,9 +47,10 @@ from beacon.models.fusion.cross_attention import CrossAttentionFusion
 from beacon.models.fusion.referent import ReferentFusion
 from beacon.models.heads.grid_argmax import argmax_xy
 from beacon.models.kinds import FusionOutput, HeadOutput
+from beacon.models.losses.referent import referent_loss
 from beacon.models.losses.region_bce import RegionBCELoss
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
-from beacon.sim.procedural.catalogue import CATEGORIES
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
 
 #: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M,
 #: whether any pixel landed there, (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only,
@@ -174,6 +177,39 @@ def named_object_visibility(data: dict, grid: BEVGrid, radius_m: float = 0.5, ra
     }
 
 
+def rule_located(data: dict, grid: BEVGrid, categories: bool, share: float = 0.2) -> dict:
+    """A hand-written selector on the lifted channels, nothing learnt: over the landmark samples, the share (%) in
+    which it picks a cell within 1 m of the first named object, and the count. Candidates are the cells whose share
+    of the named category's pixels (``categories``: the oracle channels) or of raised pixels (otherwise) exceeds
+    ``share``; the pick is the candidate whose obstacle pixels' colour is nearest the colour word before the
+    category (Euclidean RGB against the catalogue colour), or without one the candidate with the largest category
+    share. Without ``categories`` only samples with a colour word count. How well do these inputs allow selection?"""
+    centres = grid.cell_centers()  # (G, G, 2)
+    first_category = CHANNELS + OBJECT_CHANNELS + HEIGHT_CHANNELS + 1
+    names = [c.name for c in CATEGORIES]
+    hits = []
+    for k, sample in enumerate(data["samples"]):
+        name = first_named_category(sample["instruction"]) if sample["referred_xy"] else None
+        if name is None:
+            continue
+        word = re.search(rf"(\w+) {name}\b", sample["instruction"])
+        colour = word.group(1) if word and word.group(1) in COLOURS else None
+        if colour is None and not categories:
+            continue
+        bev = data["bev"][data["owner"][k]].float()
+        strength = bev[first_category + names.index(name)] if categories else bev[3]
+        candidates = strength > share
+        if not candidates.any():
+            candidates = strength > 0
+        score = strength
+        if colour is not None:  # the nearer the colour, the higher
+            score = -(bev[5:8] - torch.tensor(COLOURS[colour])[:, None, None]).norm(dim=0)
+        score = torch.where(candidates, score, torch.full_like(score, -torch.inf))
+        near = ((centres - torch.tensor(sample["referred_xy"][0])) ** 2).sum(-1) <= 1.0
+        hits.append(bool(candidates.any()) and bool(near.flatten()[torch.argmax(score)]))
+    return {"located": 100 * sum(hits) / max(1, len(hits)), "count": len(hits)}
+
+
 class TextEncoder(nn.Module):
     """Word embeddings + a bidirectional transformer; the [NAV] token's state is the summary.
     ids (B, T) -> nav (B, D), hidden (B, T, D), mask (B, T) bool."""
@@ -210,6 +246,7 @@ class Probe(nn.Module):
         dilations: tuple[int, ...] = (1,),
         width: int = 128,
         bev_channels: int = 32,
+        match_scale: float | None = None,
     ):
         super().__init__()
         self.colour = colour
@@ -225,7 +262,8 @@ class Probe(nn.Module):
             stem += [nn.ReLU(), nn.Conv2d(bev_channels, bev_channels, 3, padding=dilation, dilation=dilation)]
         self.stem = nn.Sequential(*stem)
         self.text = TextEncoder(vocabulary, width)
-        self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m)
+        options = {} if match_scale is None else {"match_scale": match_scale}  # fusion=referent's only
+        self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m, **options)
 
     def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
         if not self.colour:  # zero R, G, B and the obstacle pixels' colour
@@ -356,6 +394,12 @@ def main() -> None:
         "--referent-weight", type=float, default=0.0, help="supervise fusion=referent's referent (loss.referent_weight)"
     )
     parser.add_argument(
+        "--match-scale", type=float, default=None, help="fusion=referent's match_scale (default 1/sqrt(channels))"
+    )
+    parser.add_argument(
+        "--region-weight", type=float, default=1.0, help="the region BCE's weight (0: train the referent alone)"
+    )
+    parser.add_argument(
         "--train-eval", type=int, default=0, help="also score the first N train samples (does the probe underfit?)"
     )
     parser.add_argument("--seed", type=int, default=0)
@@ -363,6 +407,8 @@ def main() -> None:
     parser.add_argument("--save", default=None, help="write the trained probe's state dict here (torch.save)")
     parser.add_argument("--load", default=None, help="start from a --save'd state dict (with --steps 0: only score it)")
     args = parser.parse_args()
+    if (args.referent_weight or args.match_scale) and args.fusion != "referent":
+        parser.error("--referent-weight and --match-scale need --fusion referent (it locates the referred objects)")
 
     torch.manual_seed(args.seed)
     grid = BEVGrid(6.4, 0.2)
@@ -385,6 +431,7 @@ def main() -> None:
         categories=args.categories,
         dilations=tuple(args.dilations),
         bev_channels=args.stem_channels,
+        match_scale=args.match_scale,
     )
     if args.load:
         model.load_state_dict(torch.load(args.load))
@@ -394,7 +441,7 @@ def main() -> None:
         scores = {"step": step, **extra, **evaluate(model, val, tokenizer, grid)}
         return scores | ({"train": evaluate(model, seen, tokenizer, grid)} if seen is not None else {})
 
-    criterion = RegionBCELoss(pos_weight=10.0, referent_weight=args.referent_weight, grid_extent_m=grid.extent_m)
+    region_loss = RegionBCELoss(pos_weight=10.0)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=max(1, args.steps), pct_start=0.05)
     generator = torch.Generator().manual_seed(args.seed)
@@ -403,10 +450,15 @@ def main() -> None:
         pool = train.get("rows", range(len(train["samples"])))
         rows = [pool[k] for k in torch.randint(len(pool), (args.batch,), generator=generator).tolist()]
         bev, ids, mask, nav, samples = batch_of(train, rows, tokenizer)
-        region = torch.stack([s["region_mask"] for s in samples])
-        loss = criterion(
-            model(bev, ids, mask, nav), {"region_mask": region, "referred_xy": [s["referred_xy"] for s in samples]}
+        output = model(bev, ids, mask, nav)
+        loss = args.region_weight * region_loss(
+            output, {"region_mask": torch.stack([s["region_mask"] for s in samples])}
         )
+        if args.referent_weight:
+            referred = [s["referred_xy"] for s in samples]
+            loss = loss + args.referent_weight * referent_loss(
+                output.referent, referred, region_loss.referent_sigma_m, grid.extent_m
+            )
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
@@ -420,6 +472,8 @@ def main() -> None:
         "args": vars(args),
         "seconds": round(time.time() - start, 1),
         "named_object_visible": named_object_visibility(val, grid),
+        "rule_located": {"colour": rule_located(val, grid, categories=False)}
+        | ({"colour_and_category": rule_located(val, grid, categories=True)} if args.categories else {}),
         "history": history,
     }
     print(json.dumps(result["history"][-1]), f"{result['seconds']} s")

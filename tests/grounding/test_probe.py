@@ -77,6 +77,37 @@ def test_category_channels_are_each_cells_share_of_pixels_showing_that_category(
     assert torch.allclose(uniform[14 + 2], covered.float()) and uniform[14:16].abs().max() == 0
 
 
+def test_the_rule_picks_the_named_category_in_the_named_colour() -> None:
+    from probe import CHANNELS, HEIGHT_CHANNELS, OBJECT_CHANNELS, rule_located
+
+    from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
+
+    grid = BEVGrid(6.4, 0.2)
+    first_category = CHANNELS + OBJECT_CHANNELS + HEIGHT_CHANNELS + 1
+    names = [c.name for c in CATEGORIES]
+    bev = torch.zeros(1, first_category + len(CATEGORIES), grid.size, grid.size)
+    for xy, name, colour in (
+        ((2.0, 0.0), "chair", "red"),
+        ((-2.0, 0.0), "chair", "blue"),
+        ((0.0, 2.0), "lamp", "gray"),
+    ):
+        row, col = (int(c) for c in grid.xy_to_cell(torch.tensor(xy)))
+        bev[0, 3, row, col] = 1.0  # raised
+        bev[0, 5:8, row, col] = torch.tensor(COLOURS[colour]) * 0.9  # a little shaded
+        bev[0, first_category + names.index(name), row, col] = 1.0
+    samples = [
+        {"instruction": "go behind the red chair", "referred_xy": [[2.0, 0.0]]},  # hit
+        {"instruction": "stand left of the blue chair", "referred_xy": [[-2.1, 0.3]]},  # hit
+        {"instruction": "go behind the red chair", "referred_xy": [[-2.0, 0.0]]},  # the data says blue: a miss
+        {"instruction": "go behind the lamp", "referred_xy": [[0.0, 2.0]]},  # hit, only with the category channels
+        {"instruction": "turn left", "referred_xy": []},  # not a landmark sample
+    ]
+    data = {"bev": bev, "owner": torch.zeros(len(samples), dtype=torch.long), "samples": samples}
+    assert rule_located(data, grid, categories=True) == {"located": 75.0, "count": 4}
+    colour_only = rule_located(data, grid, categories=False)
+    assert colour_only["count"] == 3 and abs(colour_only["located"] - 200 / 3) < 1e-9
+
+
 def test_a_subset_keeps_the_first_samples_and_the_observations_they_own() -> None:
     from probe import subset
 
@@ -114,12 +145,13 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
     out, again, weights = tmp_path / "probe.json", tmp_path / "again.json", tmp_path / "probe.pt"
     base = [sys.executable, str(PROBE), "--root", str(tiny_dataset)]
     probe = ["--fusion", "referent", "--referent-weight", "1", "--object-colour", "--heights", "--dilations", "1", "2"]
-    probe += ["--stem-channels", "8"]
+    probe += ["--stem-channels", "8", "--categories", "--match-scale", "8"]
     train = ["--steps", "3", "--batch", "4", "--train-eval", "6", "--out", str(out), "--save", str(weights)]
     subprocess.run([*base, *probe, *train], check=True, capture_output=True)
     result = json.loads(out.read_text())
     assert result["args"]["fusion"] == "referent" and result["args"]["referent_weight"] == 1.0
     assert result["args"]["heights"] and result["args"]["dilations"] == [1, 2]
+    assert result["args"]["match_scale"] == 8.0 and result["args"]["region_weight"] == 1.0
     assert [h["step"] for h in result["history"]] == [1, 2, 3]
     last = result["history"][-1]
     for key in ("all", "random_object", "located_1m"):
@@ -127,7 +159,9 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
     assert set(last) >= {"loss", "all", "landmark", "follows_swap", "corrupted_drop", "located_by_category"}
     assert all(0.0 <= h["train"]["all"] <= 100.0 for h in result["history"])  # --train-eval scores train samples
     stem = torch.load(weights)["stem.0.weight"]
-    assert stem.shape == (8, 13, 3, 3)  # --stem-channels 8 over 5 + 3 object-colour + 5 height-band channels
+    assert stem.shape == (8, 27, 3, 3)  # --stem-channels 8 over 5 + 3 object-colour + 5 height-band + 14 categories
+    rule = result["rule_located"]
+    assert set(rule) == {"colour", "colour_and_category"} and rule["colour_and_category"]["count"] > 0
     visible = result["named_object_visible"]
     assert visible["count"] > 0 and 0.0 <= visible["quarter"] <= visible["any"] <= 100.0
     # the saved probe scored again (--load, --steps 0) gives the trained run's last scores
@@ -137,3 +171,9 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
     assert {k: v for k, v in scored[0].items() if k != "step"} == {
         k: v for k, v in last.items() if k not in ("step", "loss", "train")
     }
+
+
+def test_referent_supervision_needs_the_fusion_that_locates_referents(tiny_dataset) -> None:
+    run = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--fusion", "xattn", "--referent-weight", "1"]
+    failed = subprocess.run(run, capture_output=True, text=True)
+    assert failed.returncode == 2 and "need --fusion referent" in failed.stderr

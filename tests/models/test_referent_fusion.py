@@ -98,3 +98,20 @@ def test_bad_sizes_are_refused() -> None:
         ReferentFusion(8, 16, 64, 6.4, 0.2, work_size=24)
     with pytest.raises(ValueError, match="at least one referent"):
         ReferentFusion(8, 16, 64, 6.4, 0.2, referents=0)
+
+
+def test_match_scale_multiplies_the_match_logits_and_defaults_to_the_attention_convention() -> None:
+    bev, nav, hidden, mask = _inputs()
+    default, scaled = _fusion(), _fusion()
+    scaled.match_scale = 8.0
+    assert default.match_scale == 64**-0.5  # channels = 64
+    with torch.no_grad():
+        cells = default.encode_cells(bev)
+        log_p = default.locate(cells, nav, hidden, mask)[0]
+        sharp = scaled.locate(cells, nav, hidden, mask)[0]
+    # the same logits (up to each row's constant) times 8 / (1/8) = 64
+    expected = torch.log_softmax(64 * (log_p - log_p.amax(-1, keepdim=True)), dim=-1)
+    assert torch.allclose(sharp, expected, atol=1e-3)
+    assert (sharp.exp().amax(-1) > log_p.exp().amax(-1)).all()  # more peaked
+    with pytest.raises(ValueError, match="match_scale"):
+        ReferentFusion(8, 16, 64, 6.4, 0.2, match_scale=0.0)

@@ -9,8 +9,11 @@ fusion makes the two steps explicit:
 1. F_BEV pooled to a coarser ``work_size`` grid plus five coordinate channels (x, y, r, cos θ, sin θ), a 1×1
    convolution → cell features;
 2. ``referents`` reference vectors, each attention-pooled from the LayerNormed instruction token states (the
-   query of the pooling comes from [NAV]); each is matched against every cell by a dot product and a **softmax
-   over the cells** gives a distribution p_r over where the referent is, and its mean position μ_r (metres);
+   query of the pooling comes from [NAV]); each is matched against every cell by a dot product times
+   ``match_scale`` and a **softmax over the cells** gives a distribution p_r over where the referent is, and its
+   mean position μ_r (metres). The scale sets how peaked p_r can get early in training: with the attention
+   convention 1/√channels (the default) the probe's localiser learns slowly, with 8 much faster
+   (experiments/grounding/README.md, fifth session);
 3. for every cell and referent: p_r / max p_r, and the cell's offset from μ_r along the agent→μ_r direction and
    across it, and its length (÷ extent) — so "behind", "left of" and "between" become fixed patterns in the
    referents' frames;
@@ -53,6 +56,7 @@ class ReferentFusion(nn.Module):
         nav_channels: int = 16,
         nav_start_size: int = 8,
         dilations: tuple[int, ...] = (1, 2, 4, 1),
+        match_scale: float | None = None,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -61,6 +65,9 @@ class ReferentFusion(nn.Module):
             raise ValueError(f"need at least one referent and one decoder layer, got {referents}, {dilations}")
         grid = BEVGrid(grid_extent_m, grid_cell_m)
         self.grid_size, self.work_size, self.referents, self.extent = grid_size, work_size, referents, grid_extent_m
+        self.match_scale = channels**-0.5 if match_scale is None else float(match_scale)
+        if self.match_scale <= 0:
+            raise ValueError(f"match_scale must be > 0, got {match_scale}")
         coords = coordinate_channels(grid, work_size)
         self.register_buffer("coords", coords, persistent=False)
         # the working cells' centres in metres, (S², 2): the first two coordinate channels times the extent
@@ -100,7 +107,7 @@ class ReferentFusion(nn.Module):
         pooled, _ = self.pool(queries, text, text, key_padding_mask=~hidden_mask.bool(), need_weights=False)
         reference = self.reference(pooled)  # (B, R, c)
         keys = self.keys(cells).flatten(2)  # (B, c, S²)
-        log_p = torch.log_softmax(reference @ keys / channels**0.5, dim=-1)
+        log_p = torch.log_softmax(self.match_scale * (reference @ keys), dim=-1)
         return log_p, log_p.exp() @ self.centres.to(log_p.dtype)
 
     def referent_channels(self, p: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
