@@ -407,7 +407,7 @@ def main() -> None:
     parser.add_argument("--save", default=None, help="write the trained probe's state dict here (torch.save)")
     parser.add_argument("--load", default=None, help="start from a --save'd state dict (with --steps 0: only score it)")
     args = parser.parse_args()
-    if (args.referent_weight or args.match_scale) and args.fusion != "referent":
+    if (args.referent_weight or args.match_scale is not None) and args.fusion != "referent":
         parser.error("--referent-weight and --match-scale need --fusion referent (it locates the referred objects)")
 
     torch.manual_seed(args.seed)

@@ -174,6 +174,7 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
 
 
 def test_referent_supervision_needs_the_fusion_that_locates_referents(tiny_dataset) -> None:
-    run = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--fusion", "xattn", "--referent-weight", "1"]
-    failed = subprocess.run(run, capture_output=True, text=True)
-    assert failed.returncode == 2 and "need --fusion referent" in failed.stderr
+    base = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--fusion", "xattn"]
+    for flags in (["--referent-weight", "1"], ["--match-scale", "0"]):
+        failed = subprocess.run([*base, *flags], capture_output=True, text=True)
+        assert failed.returncode == 2 and "need --fusion referent" in failed.stderr, flags
