@@ -68,6 +68,7 @@ WALL_M = 2.15
 Z_MAX_M = 2.0
 WALLS_Z_MAX_M = 2.5
 CATEGORY_CHANNELS = len(CATEGORIES)
+FIRST_CATEGORY = CHANNELS + OBJECT_CHANNELS + HEIGHT_CHANNELS + 1  # after the wall channel
 #: The registered fusion components the probe can train (``--fusion``).
 FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion}
 
@@ -185,7 +186,6 @@ def rule_located(data: dict, grid: BEVGrid, categories: bool, share: float = 0.2
     category (Euclidean RGB against the catalogue colour), or without one the candidate with the largest category
     share. Without ``categories`` only samples with a colour word count. How well do these inputs allow selection?"""
     centres = grid.cell_centers()  # (G, G, 2)
-    first_category = CHANNELS + OBJECT_CHANNELS + HEIGHT_CHANNELS + 1
     names = [c.name for c in CATEGORIES]
     hits = []
     for k, sample in enumerate(data["samples"]):
@@ -197,13 +197,15 @@ def rule_located(data: dict, grid: BEVGrid, categories: bool, share: float = 0.2
         if colour is None and not categories:
             continue
         bev = data["bev"][data["owner"][k]].float()
-        strength = bev[first_category + names.index(name)] if categories else bev[3]
+        strength = bev[FIRST_CATEGORY + names.index(name)] if categories else bev[3]
         candidates = strength > share
         if not candidates.any():
             candidates = strength > 0
         score = strength
         if colour is not None:  # the nearer the colour, the higher
-            score = -(bev[5:8] - torch.tensor(COLOURS[colour])[:, None, None]).norm(dim=0)
+            score = -(bev[CHANNELS : CHANNELS + OBJECT_CHANNELS] - torch.tensor(COLOURS[colour])[:, None, None]).norm(
+                dim=0
+            )
         score = torch.where(candidates, score, torch.full_like(score, -torch.inf))
         near = ((centres - torch.tensor(sample["referred_xy"][0])) ** 2).sum(-1) <= 1.0
         hits.append(bool(candidates.any()) and bool(near.flatten()[torch.argmax(score)]))
@@ -255,8 +257,7 @@ class Probe(nn.Module):
         first_band = CHANNELS + OBJECT_CHANNELS
         self.inputs += list(range(first_band, first_band + HEIGHT_CHANNELS)) if heights else []
         self.inputs += [first_band + HEIGHT_CHANNELS] if walls else []
-        first_category = first_band + HEIGHT_CHANNELS + 1
-        self.inputs += list(range(first_category, first_category + CATEGORY_CHANNELS)) if categories else []
+        self.inputs += list(range(FIRST_CATEGORY, FIRST_CATEGORY + CATEGORY_CHANNELS)) if categories else []
         stem = [nn.Conv2d(len(self.inputs), bev_channels, 3, padding=1)]
         for dilation in dilations:
             stem += [nn.ReLU(), nn.Conv2d(bev_channels, bev_channels, 3, padding=dilation, dilation=dilation)]

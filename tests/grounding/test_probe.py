@@ -78,14 +78,13 @@ def test_category_channels_are_each_cells_share_of_pixels_showing_that_category(
 
 
 def test_the_rule_picks_the_named_category_in_the_named_colour() -> None:
-    from probe import CHANNELS, HEIGHT_CHANNELS, OBJECT_CHANNELS, rule_located
+    from probe import FIRST_CATEGORY, rule_located
 
     from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
 
     grid = BEVGrid(6.4, 0.2)
-    first_category = CHANNELS + OBJECT_CHANNELS + HEIGHT_CHANNELS + 1
     names = [c.name for c in CATEGORIES]
-    bev = torch.zeros(1, first_category + len(CATEGORIES), grid.size, grid.size)
+    bev = torch.zeros(1, FIRST_CATEGORY + len(CATEGORIES), grid.size, grid.size)
     for xy, name, colour in (
         ((2.0, 0.0), "chair", "red"),
         ((-2.0, 0.0), "chair", "blue"),
@@ -94,7 +93,7 @@ def test_the_rule_picks_the_named_category_in_the_named_colour() -> None:
         row, col = (int(c) for c in grid.xy_to_cell(torch.tensor(xy)))
         bev[0, 3, row, col] = 1.0  # raised
         bev[0, 5:8, row, col] = torch.tensor(COLOURS[colour]) * 0.9  # a little shaded
-        bev[0, first_category + names.index(name), row, col] = 1.0
+        bev[0, FIRST_CATEGORY + names.index(name), row, col] = 1.0
     samples = [
         {"instruction": "go behind the red chair", "referred_xy": [[2.0, 0.0]]},  # hit
         {"instruction": "stand left of the blue chair", "referred_xy": [[-2.1, 0.3]]},  # hit

@@ -55,13 +55,15 @@ class ConstructionConfig:
 
 @dataclass
 class ConstructedObservation:
-    """One observation with its instruction records, their region masks and the oracle traversable map."""
+    """One observation with its instruction records, their region masks, the oracle traversable map, the
+    pedestrians seen and each pixel's furniture category."""
 
     observation: Observation
     traversable: np.ndarray
     records: list[dict]
     region_masks: list[np.ndarray]
     pedestrians_xy: list[list[float]]
+    categories: np.ndarray  # (V, H, W) uint8, see category_map
     invalid_depth: int = 0  # depth values (NaN, inf, negative) of the observation and its window set to 0
 
 
@@ -282,7 +284,13 @@ def construct_observation(
     if not records:
         return None, rejected
     constructed = ConstructedObservation(
-        observation, oracle, records, masks, visible_pedestrians(observation), invalid_depth=invalid_depth
+        observation,
+        oracle,
+        records,
+        masks,
+        visible_pedestrians(observation),
+        category_map(observation),
+        invalid_depth=invalid_depth,
     )
     return constructed, rejected
 

@@ -25,8 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from beacon.data.construction import category_map
-
 MANIFEST = "manifest.json"
 SCHEMA_VERSION = 1
 SAFE_FORMATS = ("str", "int", "float", "bool", "numpy", "no_header_numpy")
@@ -84,7 +82,7 @@ def encode_item(observation_id: str, scene_id: str, constructed, rejected: dict[
         "scene_id": scene_id,
         "rgb": np.ascontiguousarray(obs.rgb, dtype=np.uint8),
         "depth_mm": depth_mm,
-        "category": category_map(obs),
+        "category": constructed.categories,
         "intrinsics": obs.intrinsics.astype(np.float32),
         "cam_to_agent": obs.cam_to_agent.astype(np.float32),
         "traversable": constructed.traversable.astype(np.uint8),
