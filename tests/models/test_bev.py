@@ -65,6 +65,26 @@ def test_lift_at_stride_1_puts_floor_features_under_their_pixels() -> None:
     assert bev[:, :, 5:].abs().sum() == 0, "cells behind the camera (x < 0) must stay empty"
 
 
+def test_tiny_cnn_raw_colour_lifts_each_cells_mean_pixel_colour_after_the_learnt_channels() -> None:
+    # The floor pixels of the first hand case (rows 2 and 3 of a 4 × 4 view, at stride 1): R = u / 4, G = row / 4,
+    # B = 0.5, so cell (3, 4), which pixels u = 1 and 2 of row 3 reach, holds R = 1.5 / 4. (eval: a 4 × 4 view leaves
+    # BatchNorm a 1 × 1 map.)
+    intrinsics, cam_to_agent = front_camera(4, 2.0)
+    depth = torch.tensor([0.0, 0.0, 4.0, 4.0 / 3.0])[:, None].expand(4, 4)[None, None]
+    rows, columns = torch.meshgrid(torch.arange(4.0), torch.arange(4.0), indexing="ij")
+    rgb = torch.stack([columns / 4, rows / 4, torch.full((4, 4), 0.5)])[None, None]
+    branch = TinyCNNImageBranch(HAND_GRID.extent_m, HAND_GRID.cell_m, out_channels=5, feature_stride=1, raw_colour=True)
+    assert branch.cnn[-1].out_channels == 2
+    bev = branch.eval()(rgb, depth, intrinsics, cam_to_agent)
+    assert bev.shape == (1, 5, HAND_GRID.size, HAND_GRID.size)
+    cells = {(0, 1): 0.0, (0, 3): 0.25, (0, 5): 0.5, (0, 7): 0.75, (3, 3): 0.0, (3, 4): 0.375, (3, 5): 0.75}
+    expected = expected_map({cell: [red, 0.5 + 0.25 * (cell[0] == 3), 0.5] for cell, red in cells.items()}, 3)
+    torch.testing.assert_close(bev[:, 2:], expected)
+    assert bev[:, :2].abs().sum() > 0, "the learnt channels come first and are the CNN's"
+    with pytest.raises(ValueError, match="leaves the CNN none"):
+        TinyCNNImageBranch(HAND_GRID.extent_m, HAND_GRID.cell_m, out_channels=3, raw_colour=True)
+
+
 def test_lift_drops_points_outside_the_height_range() -> None:
     # Row 1 looks up (ray y = -0.25): pixel u = 0 at depth 1.6 is at height 1.4 (kept; x = 1.6, y = 1.2 -> cell
     # (2, 3)); pixel u = 3 at depth 2.4 is at height 1.6 (dropped with z_max 1.5).

@@ -7,3 +7,4 @@ feature_stride: 4
 z_min: -0.1          # lifted points outside [z_min, z_max] metres above the floor are dropped
 z_max: 2.0
 scatter_backend: torch
+raw_colour: false    # true: the last 3 of out_channels are each block's mean R, G, B, not learnt (beyond the paper)

@@ -12,6 +12,8 @@ from beacon.registry import register
 
 #: The CNN's own output stride (two stride-2 convolutions).
 CNN_STRIDE = 4
+#: Channels that ``raw_colour`` appends.
+RGB_CHANNELS = 3
 
 
 @register("image_branch", "tiny_cnn")
@@ -21,7 +23,9 @@ class TinyCNNImageBranch(nn.Module):
     The map is resampled bilinearly to stride ``feature_stride`` when that differs from the CNN's stride 4, then
     lifted with :func:`~beacon.models.bev.lift.lift_to_bev`. rgb (B, V, 3, H, W) in [0, 1], depth (B, V, H, W),
     intrinsics (B, V, 3, 3), cam_to_agent (B, V, 4, 4) -> (B, out_channels, G, G). H and W must be multiples of
-    ``feature_stride``.
+    ``feature_stride``. With ``raw_colour`` the last three of the ``out_channels`` are not learnt: the views' mean
+    R, G, B over each ``feature_stride`` block, lifted beside the CNN's ``out_channels - 3`` (beyond the paper: F_BEV
+    then holds each cell's colour from the first step; experiments/grounding/).
     """
 
     def __init__(
@@ -33,15 +37,20 @@ class TinyCNNImageBranch(nn.Module):
         z_min: float = -0.1,
         z_max: float = 2.0,
         scatter_backend: str = "torch",
+        raw_colour: bool = False,
     ) -> None:
         super().__init__()
         if feature_stride < 1 or not z_max > z_min:
             raise ValueError(f"need feature_stride >= 1 and z_max > z_min, got {feature_stride}, {z_min}, {z_max}")
+        learnt_channels = out_channels - RGB_CHANNELS if raw_colour else out_channels
+        if learnt_channels < 1:
+            raise ValueError(f"raw_colour takes 3 of out_channels and leaves the CNN none: out_channels={out_channels}")
         self.grid = BEVGrid(grid_extent_m, grid_cell_m)
         self.out_channels = out_channels
         self.feature_stride = feature_stride
         self.z_range = (z_min, z_max)
         self.scatter_backend = scatter_backend
+        self.raw_colour = raw_colour
         self.cnn = nn.Sequential(
             nn.Conv2d(3, 16, 3, stride=2, padding=1, bias=False),
             nn.BatchNorm2d(16),
@@ -49,7 +58,7 @@ class TinyCNNImageBranch(nn.Module):
             nn.Conv2d(16, 32, 3, stride=2, padding=1, bias=False),
             nn.BatchNorm2d(32),
             nn.ReLU(inplace=True),
-            nn.Conv2d(32, out_channels, 3, padding=1),
+            nn.Conv2d(32, learnt_channels, 3, padding=1),
         )
 
     def forward(
@@ -59,8 +68,11 @@ class TinyCNNImageBranch(nn.Module):
         stride = self.feature_stride
         if height % stride or width % stride:
             raise ValueError(f"image size {height}×{width} must be a multiple of feature_stride {stride}")
-        features = self.cnn(rgb.flatten(0, 1))
+        views = rgb.flatten(0, 1)
+        features = self.cnn(views)
         size = (height // stride, width // stride)
         if features.shape[-2:] != size:
             features = F.interpolate(features, size=size, mode="bilinear", align_corners=False)
+        if self.raw_colour:
+            features = torch.cat([features, F.avg_pool2d(views, stride)], dim=1)
         return lift_to_bev(features, depth, intrinsics, cam_to_agent, self.grid, self.z_range, self.scatter_backend)
