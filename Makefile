@@ -42,11 +42,11 @@ bench: setup
 	$(PY) experiments/benchmarks/scaling.py --write docs/benchmarks.md
 
 # The main job on the embedded default: builds the dataset if missing, trains both stages of the paper's model
-# (experiment=full) and of the instruction-conditioned one (experiment=full_xattn), evaluates each, and prints
-# both rows with their grounding diagnostics.
+# (experiment=full) and of the model that reads the reference most at equal steps (experiment=full_referent_rgb,
+# beyond the paper; experiments/grounding/), evaluates each, and prints both rows with their grounding diagnostics.
 DEMO_DIR ?= runs/demo
 demo: setup
-	$(PY) -m beacon.train -m experiment=full,full_xattn hydra.sweep.dir=$(DEMO_DIR)
+	$(PY) -m beacon.train -m experiment=full,full_referent_rgb hydra.sweep.dir=$(DEMO_DIR)
 	$(PY) -m beacon.report dir=$(DEMO_DIR)
 
 clean:

@@ -76,6 +76,7 @@ TABLES = {
         "full_second",
         "full_xattn",
         "full_referent",
+        "full_referent_rgb",
     ),
     "Table II — Ego-Aligned VLM and BEV-space ablations": (
         "no_stage1_no_3dpe",

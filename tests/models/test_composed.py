@@ -185,6 +185,15 @@ def test_full_xattn_is_full_with_the_instruction_conditioned_fusion_only() -> No
     assert (long.optim.stage2.max_steps, long.optim.stage2.batch_size) == (1600, 16)
 
 
+def test_full_referent_rgb_is_full_referent_with_a_sharp_match_and_the_lifted_colours_only() -> None:
+    referent, rgb = compose(["experiment=full_referent"]), compose(["experiment=full_referent_rgb"])
+    assert (rgb.model.fusion.match_scale, rgb.model.image_branch.raw_colour) == (8.0, True)
+    rgb.model.fusion.match_scale, rgb.model.image_branch.raw_colour = referent.model.fusion.match_scale, False
+    assert rgb.model == referent.model and rgb.optim == referent.optim and list(rgb.stages) == ["stage1", "stage2"]
+    model = build_model(compose(["experiment=full_referent_rgb"]).model, GRID)
+    assert model.head.fusion.match_scale == 8.0 and model.bev_encoder.image_branch.raw_colour
+
+
 def test_full_referent_supervises_the_referent_of_fusion_referent_on_a_real_batch(tiny_train) -> None:
     _assert_only_the_fusion_differs_from_full("full_referent", "referent")
     torch.manual_seed(0)
