@@ -44,7 +44,9 @@ class TinyCNNImageBranch(nn.Module):
             raise ValueError(f"need feature_stride >= 1 and z_max > z_min, got {feature_stride}, {z_min}, {z_max}")
         learnt_channels = out_channels - RGB_CHANNELS if raw_colour else out_channels
         if learnt_channels < 1:
-            raise ValueError(f"raw_colour takes 3 of out_channels and leaves the CNN none: out_channels={out_channels}")
+            raise ValueError(
+                f"raw_colour takes {RGB_CHANNELS} of out_channels and leaves the CNN none: out_channels={out_channels}"
+            )
         self.grid = BEVGrid(grid_extent_m, grid_cell_m)
         self.out_channels = out_channels
         self.feature_stride = feature_stride
