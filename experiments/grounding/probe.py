@@ -37,11 +37,11 @@ from tqdm import tqdm
 
 from beacon.data.datamodule import collate
 from beacon.data.store import open_split
-from beacon.evaluate import _breakdown, corrupted_diagnostic, swap_diagnostic
 from beacon.geometry import BEVGrid, unproject_depth
 from beacon.metrics.chance import random_object
+from beacon.metrics.evaluation import _breakdown, corrupted_diagnostic, swap_diagnostic
+from beacon.metrics.located import located_share, located_xy
 from beacon.metrics.navigation import per_sample, summarise
-from beacon.metrics.referent import located_share, located_xy
 from beacon.models.bev.lift import lift_to_bev
 from beacon.models.fusion.cross_attention import CrossAttentionFusion
 from beacon.models.fusion.referent import ReferentFusion

@@ -5,7 +5,7 @@ import sys
 
 from beacon import Predictor
 from beacon.data import open_split
-from beacon.viz.prediction import render_prediction
+from beacon.viz.heatmap_figure import render_prediction
 
 defaults = ["", "data/procedural", "docs/images/predictor.png", "41"]
 checkpoint, root, out, index = sys.argv[1:] + defaults[len(sys.argv) - 1 :]

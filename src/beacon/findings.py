@@ -18,6 +18,9 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+#: The printed name of each metric key.
+LABELS = {"geo_acc_mean": "GeoAcc", "euc_acc_mean": "EucAcc", "sir": "SIR", "geo_acc_snap_mean": "GeoAcc_snap"}
+
 LOWER_IS_BETTER = ("sir",)
 
 
@@ -138,8 +141,6 @@ NOT_CHECKED = (
 
 def markdown(results: dict[str, Any]) -> list[str]:
     """The findings section of results.md."""
-    from beacon.report import LABELS  # the report imports this module; its metric labels are the one list
-
     lines = [
         "## The paper's findings on this benchmark",
         "",

@@ -82,13 +82,13 @@ class Predictor:
         """A Stage-2 Lightning checkpoint (read with ``weights_only=True``) or an export folder."""
         path = Path(path)
         if path.is_dir():
-            from beacon.export import load_export
+            from beacon.lit.export import load_export
 
             module = load_export(path)
             if not hasattr(module, "model"):
                 raise ValueError(f"{path} is a Stage-1 export; the Predictor needs a Stage-2 model")
         else:
-            from beacon.eval import load_stage2
+            from beacon.lit.checkpoint import load_stage2
 
             module = load_stage2(path)
         return cls(module, device)
@@ -130,13 +130,13 @@ class Predictor:
         moved = {k: v.to(self.device) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
         output = self.model(moved)
         xy = self.model.predict_xy(output).float().cpu()
-        logits = output.head.logits
+        probabilities = output.head.probability()
         results = []
         for b in range(len(instruction)):
-            if logits is None:
+            if probabilities is None:
                 heatmap, score, modes = None, float("nan"), [(float(xy[b, 0]), float(xy[b, 1]), float("nan"))]
             else:
-                probability = torch.sigmoid(logits[b].float()).cpu()
+                probability = probabilities[b].cpu()
                 cell = self.grid.xy_to_cell(xy[b].double())
                 heatmap, score = probability.numpy(), float(probability[int(cell[0]), int(cell[1])])
                 modes = heatmap_modes(probability, self.grid, top_k, nms_radius_m)

@@ -25,7 +25,6 @@ from beacon import findings
 
 SUBSETS = ("val", "val_occluded")
 COLUMNS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
-LABELS = {"geo_acc_mean": "GeoAcc", "euc_acc_mean": "EucAcc", "sir": "SIR", "geo_acc_snap_mean": "GeoAcc_snap"}
 
 #: The paper's numbers (percent): row -> subset -> metric.
 PAPER: dict[str, dict[str, dict[str, float]]] = {
@@ -217,7 +216,7 @@ def markdown(results: dict[str, Any]) -> str:
         lines += [
             f"## {title}",
             "",
-            "| row | seeds | " + " | ".join(f"{s} {LABELS[c]}" for s in SUBSETS for c in COLUMNS) + " |",
+            "| row | seeds | " + " | ".join(f"{s} {findings.LABELS[c]}" for s in SUBSETS for c in COLUMNS) + " |",
         ]
         lines.append("|---|---:|" + "---:|" * len(SUBSETS) * len(COLUMNS))
         for row in present:
@@ -280,7 +279,9 @@ def latex(results: dict[str, Any]) -> str:
             f"% {title}",
             "\\begin{tabular}{l" + "r" * len(SUBSETS) * len(COLUMNS) + "}",
             "\\toprule",
-            "Row & " + " & ".join(f"{s.replace('_', ' ')} {LABELS[c]}" for s in SUBSETS for c in COLUMNS) + " \\\\",
+            "Row & "
+            + " & ".join(f"{s.replace('_', ' ')} {findings.LABELS[c]}" for s in SUBSETS for c in COLUMNS)
+            + " \\\\",
             "\\midrule",
         ]
         for row in rows:

@@ -33,13 +33,12 @@ from rich.console import Console
 
 from beacon.config import CONFIG_DIR
 from beacon.data.datamodule import BeaconDataModule
-from beacon.evaluate import evaluate, provenance, table
-from beacon.export import export
+from beacon.lit.export import export
 from beacon.lit.heatmap_images import HeatmapImages
 from beacon.lit.resume import AtomicCheckpointIO, TrainingPosition
-from beacon.lit.stages import Stage1Module, Stage2Module
-
-STAGES = {"stage1": Stage1Module, "stage2": Stage2Module}
+from beacon.lit.stages import STAGES
+from beacon.metrics.evaluation import evaluate, provenance, table
+from beacon.viz.cases import draw_cases, model_heatmap
 
 
 def image_samples(dataset, count: int) -> list[dict]:
@@ -155,13 +154,14 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
             export(module, run_dir / stage / "export")
         if stage == "stage1":
             vlm_state = module.vlm.state_dict()
-    metrics = evaluate(
+    metrics, result = evaluate(
         module.model,
         data.splits["val"],
         run_dir,
         provenance(model_config, Path(str(cfg.data.root)), last),
     )
     if rank_zero_only.rank == 0:
+        draw_cases(data.splits["val"], result, run_dir / "eval" / "viz", model_heatmap(module.model))
         print_summary(cfg, run_dir, trained, metrics)
     return metrics
 

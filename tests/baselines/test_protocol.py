@@ -12,8 +12,8 @@ import pytest
 import torch
 
 from beacon.baselines.image_space import ImagePoint, floor_point, oracle_view, points_to_xy, visible_views
-from beacon.baselines.reference import visible_floor_oracle
 from beacon.baselines.scoring import predictions
+from beacon.baselines.visible_floor_oracle import visible_floor_oracle
 from beacon.data import open_split
 from beacon.geometry import BEVGrid, project_points, rig
 

@@ -9,6 +9,7 @@ import torch
 
 from beacon.geometry import BEVGrid
 from beacon.lit.heatmap_images import SCALE, HeatmapImages, panel
+from beacon.models.kinds import HeadOutput
 
 GRID = BEVGrid(0.4, 0.2)  # G = 4
 
@@ -46,7 +47,7 @@ class _Model:
     def __call__(self, batch):
         logits = torch.full((len(batch["target_xy"]), 4, 4), -20.0)
         logits[:, 2, 2] = 20.0
-        return SimpleNamespace(head=SimpleNamespace(logits=logits))
+        return SimpleNamespace(head=HeadOutput("heatmap", logits=logits))
 
     def predict_xy(self, output):
         return GRID.cell_to_xy(torch.tensor([1, 1])).float().expand(len(output.head.logits), 2)

@@ -7,8 +7,8 @@ import json
 
 import torch
 
-from beacon.evaluate import TABLE_KEYS
 from beacon.lit.stages import Stage2Module
+from beacon.metrics.evaluation import TABLE_KEYS
 from tests.lit.conftest import beacon, smoke
 
 
@@ -69,7 +69,7 @@ def test_resume_and_eval_give_the_same_metrics(tmp_path) -> None:
 def test_export_reload_and_merge(tmp_path) -> None:
     from beacon.data.datamodule import collate
     from beacon.data.store import open_split
-    from beacon.export import export, export_merged, load_export
+    from beacon.lit.export import export, export_merged, load_export
 
     run_dir = tmp_path / "run"
     smoke(tmp_path, "optim.stage1.max_steps=3", "optim.stage1.lr=0.01")

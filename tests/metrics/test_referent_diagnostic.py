@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from beacon.data import open_split
-from beacon.evaluate import evaluate
+from beacon.metrics.evaluation import evaluate
 from beacon.models.kinds import Referent
 
 OFFSET_M = torch.tensor([0.0, 0.8])  # inside the 1 m radius
@@ -42,7 +42,7 @@ class _Locator(torch.nn.Module):
 @pytest.mark.parametrize("shift, located", [(OFFSET_M, 100.0), (FAR_M, 0.0)])
 def test_located_counts_the_first_slot_within_a_metre_of_the_named_object(tiny_dataset, tmp_path, shift, located):
     dataset = open_split(tiny_dataset, "val")
-    metrics = evaluate(_Locator(shift), dataset, tmp_path, {})
+    metrics, _ = evaluate(_Locator(shift), dataset, tmp_path, {})
     expected = sum(1 for i in range(len(dataset)) if dataset[i]["referred_xy"])
     assert metrics["referent"] == {"count": expected, "radius_m": 1.0, "located": located} and expected > 0
     assert "the fusion locates the named object within 1 m" in (tmp_path / "eval" / "table.md").read_text()
@@ -55,5 +55,5 @@ def test_a_fusion_without_a_referent_reports_none(tiny_dataset, tmp_path) -> Non
             output.head.referent = None
             return output
 
-    metrics = evaluate(_Plain(OFFSET_M), open_split(tiny_dataset, "val"), tmp_path, {})
+    metrics, _ = evaluate(_Plain(OFFSET_M), open_split(tiny_dataset, "val"), tmp_path, {})
     assert "referent" not in metrics

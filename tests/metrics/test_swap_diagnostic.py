@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from beacon.data import open_split
-from beacon.evaluate import evaluate
+from beacon.metrics.evaluation import evaluate
 
 
 class _Oracle(torch.nn.Module):
@@ -46,7 +46,7 @@ class _Oracle(torch.nn.Module):
 @pytest.mark.parametrize("ignore_words, follows", [(False, 100.0), (True, 0.0)])
 def test_follows_swap_separates_reading_from_ignoring(tiny_dataset, tmp_path, ignore_words, follows) -> None:
     dataset = open_split(tiny_dataset, "val")
-    metrics = evaluate(_Oracle(dataset, ignore_words), dataset, tmp_path, {})
+    metrics, _ = evaluate(_Oracle(dataset, ignore_words), dataset, tmp_path, {})
     swap = metrics["swap"]
     expected = sum(1 for i in range(len(dataset)) if dataset[i]["counterfactual"])
     assert swap["count"] == expected > 0
@@ -107,7 +107,7 @@ def test_occlusion_cause_breakdown_partitions_the_occluded_subset(tiny_dataset, 
     causes = [dataset[i]["occlusion_cause"] for i in range(len(dataset)) if dataset[i]["occluded"]]
     assert causes, "the tiny val split has no occluded sample"
     worst = max(set(causes), key=causes.count)
-    metrics = evaluate(_WrongOnCause(dataset, worst), dataset, tmp_path, {})
+    metrics, _ = evaluate(_WrongOnCause(dataset, worst), dataset, tmp_path, {})
     breakdown = metrics["by_occlusion_cause"]
     assert {cause: block["count"] for cause, block in breakdown.items()} == {c: causes.count(c) for c in set(causes)}
     assert sum(block["count"] for block in breakdown.values()) == metrics["val_occluded"]["count"]

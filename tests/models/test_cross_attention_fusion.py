@@ -6,7 +6,8 @@ import pytest
 import torch
 
 from beacon.geometry import BEVGrid
-from beacon.models.fusion.cross_attention import CrossAttentionFusion, coordinate_channels
+from beacon.models.fusion.cell_coordinates import coordinate_channels
+from beacon.models.fusion.cross_attention import CrossAttentionFusion
 
 GRID = BEVGrid(6.4, 0.2)  # G = 64, worked at 32 and upsampled
 

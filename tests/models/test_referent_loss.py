@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from beacon.metrics.referent import located_share, located_xy
+from beacon.metrics.located import located_share, located_xy
 from beacon.models.kinds import HeadOutput, Referent
 from beacon.models.losses.referent import referent_loss
 from beacon.models.losses.region_bce import RegionBCELoss

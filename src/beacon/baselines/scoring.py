@@ -24,9 +24,10 @@ import torch
 
 from beacon.baselines.answer_parser import parse_answer
 from beacon.baselines.image_space import MISS_XY, ImagePoint, points_to_xy
-from beacon.baselines.reference import median_train_distance, random_traversable, straight_ahead, visible_floor_oracle
-from beacon.evaluate import split_summaries
+from beacon.baselines.visible_floor_oracle import visible_floor_oracle
 from beacon.geometry import BEVGrid
+from beacon.metrics.chance import median_train_distance, random_traversable_point, straight_ahead_points
+from beacon.metrics.evaluation import split_summaries
 from beacon.metrics.navigation import per_sample
 
 _VIEW_PREFIX = re.compile(r"\s*(?:image\s*)?(\d)\s*:")  # "2: [(0.4, 0.6)]" in all-views answers
@@ -84,10 +85,10 @@ def predictions(
     """Predicted points (N, 2) of baseline ``name`` for ``samples`` and the extra metrics.json block."""
     if name == "straight_ahead":
         distance = median_train_distance(train_records)
-        return straight_ahead(len(samples), distance), {"baseline": {"name": name, "distance_m": distance}}
+        return straight_ahead_points(len(samples), distance), {"baseline": {"name": name, "distance_m": distance}}
     if name == "random_traversable":
         rng = np.random.default_rng(int(options.get("seed", 0)))
-        pred = np.stack([random_traversable(s["traversable"], grid, rng) for s in samples])
+        pred = np.stack([random_traversable_point(s["traversable"], grid, rng) for s in samples])
         return pred, {"baseline": {"name": name, "seed": int(options.get("seed", 0))}}
     if name == "visible_floor_oracle":
         first, _, missing = points_to_xy([visible_floor_oracle(s) for s in samples], samples, grid)

@@ -45,10 +45,10 @@ def strip(model, samples: Sequence[dict], grid: BEVGrid) -> np.ndarray:
     with torch.no_grad():
         output = model(batch)
         pred = model.predict_xy(output).float()
-    logits = output.head.logits
+    probabilities = output.head.probability()
     panels = []
     for k, sample in enumerate(samples):
-        probability = torch.sigmoid(logits[k]).float().numpy() if logits is not None else None
+        probability = probabilities[k].numpy() if probabilities is not None else None
         panels.append(
             panel(
                 sample["traversable"],
@@ -107,17 +107,17 @@ class HeatmapImages(L.Callback):
     @torch.no_grad()
     def _final_pictures(self, module: L.LightningModule) -> None:
         """The same samples in the full Figure-4 layout (views + thresholded heatmap): ``final_<k>.png``."""
-        from beacon.viz.prediction import render_prediction
+        from beacon.viz.heatmap_figure import render_prediction
 
         was_training = module.training
         module.eval()
         for k, sample in enumerate(self.samples):
             output = module.model(collate([sample]))
-            logits = output.head.logits
+            probability = output.head.probability()
             render_prediction(
                 sample,
                 module.model.predict_xy(output)[0].float().numpy(),
-                torch.sigmoid(logits[0]).float().numpy() if logits is not None else None,
+                probability[0].numpy() if probability is not None else None,
                 self.folder / f"final_{k}.png",
                 title="end of Stage 2",
             )

@@ -100,3 +100,7 @@ class Stage2Module(_Stage):
         self.val_metric.reset()
         for key in ("geo_acc_mean", "euc_acc_mean", "sir"):
             self.log(f"val/{key}", scores[key])
+
+
+#: Stage name (as in the config's ``stages`` list) -> its LightningModule.
+STAGES: dict[str, type[L.LightningModule]] = {"stage1": Stage1Module, "stage2": Stage2Module}

@@ -1,4 +1,9 @@
-"""Chance levels of a split, computed from its data: what a model that ignores part of the input would score.
+"""Chance predictors and the chance levels of a split: what a model that ignores part of the input would score.
+
+The predictors (each also a reference row of Table I, ``python -m beacon.eval baseline=NAME``):
+``straight_ahead_points`` (the floor point straight ahead at the train split's median target distance,
+:func:`median_train_distance`) and ``random_traversable_point`` (a uniformly random traversable cell, seeded).
+The levels are their expected metrics on a split, computed exactly where that is possible:
 
 - ``random_object`` (landmark samples): pick uniformly one of the targets the instruction's relation gives for the
   referable objects of the local area (the sample's ``alternatives``) — a model that reads the relation but not
@@ -18,6 +23,27 @@ import torch
 
 from beacon.geometry import BEVGrid
 from beacon.metrics.navigation import THRESHOLDS, per_sample, summarise, target_fields
+
+
+def median_train_distance(train_records: list[dict]) -> float:
+    """Median target distance (m) over the train split's records (from the manifest, no chunk read)."""
+    if not train_records:
+        raise ValueError("the train split has no records")
+    return float(np.median([r["distance_m"] for r in train_records]))
+
+
+def straight_ahead_points(count: int, distance_m: float) -> np.ndarray:
+    """(count, 2): the point (distance_m, 0) for every sample."""
+    return np.tile(np.array([[distance_m, 0.0]]), (count, 1))
+
+
+def random_traversable_point(traversable: np.ndarray, grid: BEVGrid, rng: np.random.Generator) -> np.ndarray:
+    """The centre of a uniformly random traversable cell of a (G, G) map (the grid centre when there is none)."""
+    free = np.argwhere(traversable)
+    if len(free) == 0:
+        return np.zeros(2)
+    cell = free[rng.integers(len(free))]
+    return grid.cell_to_xy(torch.as_tensor(cell)).double().numpy()
 
 
 def random_object(result: dict[str, Any], grid: BEVGrid) -> dict[str, float] | None:
@@ -54,7 +80,7 @@ def random_traversable(result: dict[str, Any], grid: BEVGrid) -> dict[str, float
 
 def straight_ahead(result: dict[str, Any], grid: BEVGrid, distance_m: float) -> dict[str, float]:
     """Metrics of the point (distance_m, 0) for every sample."""
-    pred = torch.tensor([[distance_m, 0.0]]).expand(len(result["target"]), 2)
+    pred = torch.from_numpy(straight_ahead_points(len(result["target"]), distance_m)).float()
     return summarise(per_sample(pred, result["target"], result["traversable"], grid))
 
 
@@ -66,8 +92,8 @@ def _means(block: dict[str, float]) -> dict[str, float]:
 
 
 def chance_levels(result: dict[str, Any], grid: BEVGrid, straight_distance_m: float) -> dict[str, dict[str, float]]:
-    """The three chance levels of a :func:`beacon.evaluate.predict`-style result (``random_object`` only when the
-    split has landmark alternatives, i.e. a generator-4 dataset or newer)."""
+    """The three chance levels of a :func:`beacon.metrics.evaluation.predict`-style result (``random_object`` only
+    when the split has landmark alternatives, i.e. a generator-4 dataset or newer)."""
     levels = {
         "random_traversable": random_traversable(result, grid),
         "straight_ahead": straight_ahead(result, grid, straight_distance_m),

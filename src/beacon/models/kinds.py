@@ -127,6 +127,10 @@ class HeadOutput:
     xy: torch.Tensor | None = None
     referent: Referent | None = None
 
+    def probability(self) -> torch.Tensor | None:
+        """The affordance heatmap σ(logits) (B, G, G) in float32; None for a point head."""
+        return None if self.logits is None else torch.sigmoid(self.logits.float())
+
 
 @runtime_checkable
 class Head(Protocol):

@@ -4,7 +4,7 @@ trained model's predictions as pictures in the paper's Figure 4 layout, and a ma
 The split (its first ``limit`` samples; 0: all) is predicted and sorted by Euclidean error; ``n`` samples are
 drawn, a third from the best end, a third around the median and a third from the worst end. Each picture shows the
 four views with the predicted and target points projected where visible, and the BEV heatmap thresholded at 0.40
-over the traversable map with the geodesic target region in green (:func:`beacon.viz.prediction.render_prediction`).
+over the traversable map with the geodesic target region in green (:func:`beacon.viz.heatmap_figure.render_prediction`).
 ``out/index.md`` lists them with their instruction, error and whether the target is occluded.
 """
 
@@ -17,8 +17,11 @@ import numpy as np
 import torch
 from torch.utils.data import Subset
 
-from beacon.data.datamodule import collate
-from beacon.viz.prediction import render_prediction
+from beacon.lit.checkpoint import stage2_and_split
+from beacon.metrics.evaluation import predict
+from beacon.safe_load import UnsafeCheckpointError
+from beacon.viz.cases import model_heatmap
+from beacon.viz.heatmap_figure import render_prediction
 
 
 def choose(errors: np.ndarray, n: int) -> list[tuple[str, int]]:
@@ -40,18 +43,16 @@ def choose(errors: np.ndarray, n: int) -> list[tuple[str, int]]:
 @torch.no_grad()
 def render_predictions(model, dataset, out: str | Path, n: int = 16) -> Path:
     """Predict ``dataset``, draw ``n`` chosen samples into ``out`` and write ``out/index.md``; returns the index."""
-    from beacon.evaluate import predict
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     result = predict(model, dataset)
+    heatmap = model_heatmap(model)
     errors = torch.linalg.vector_norm(result["pred"] - result["target"], dim=1).numpy()
     header = "| # | group | sample | occluded | error (m) | instruction |"
     lines = ["# Predictions", "", header, "|---|---|---|---|---:|---|"]
     for rank, (group, index) in enumerate(choose(errors, n)):
         sample = dataset[index]
-        logits = model(collate([sample])).head.logits
-        probability = torch.sigmoid(logits[0]).numpy() if logits is not None else None
+        probability = heatmap(sample)
         name = f"{rank:02d}_{group}.png"
         render_prediction(
             sample, result["pred"][index].numpy(), probability, out / name, title=f"{group}: {errors[index]:.2f} m"
@@ -68,14 +69,16 @@ def render_predictions(model, dataset, out: str | Path, n: int = 16) -> Path:
 
 def main(argv: list[str] | None = None) -> None:
     from beacon.cli import parse
-    from beacon.eval import model_and_split
 
     defaults = {"ckpt": "", "n": "16", "split": "val", "limit": "0", "out": ""}
     cfg, options = parse(list(sys.argv[1:] if argv is None else argv), defaults)
     if not options["ckpt"]:
         raise SystemExit("usage: python -m beacon.viz.predictions ckpt=PATH [n=16] [split=val] [limit=0] [out=DIR]")
     checkpoint = Path(options["ckpt"])
-    module, dataset = model_and_split(checkpoint, cfg.data.root, options["split"], "beacon.viz.predictions")
+    try:
+        module, dataset = stage2_and_split(checkpoint, cfg.data.root, options["split"])
+    except (UnsafeCheckpointError, FileNotFoundError, ValueError) as error:
+        raise SystemExit(f"beacon.viz.predictions: {error}") from None
     limit = int(options["limit"])
     if limit > 0:
         dataset = _Limited(dataset, limit)

@@ -27,7 +27,7 @@ import torch
 from torch import nn
 
 from beacon.geometry import BEVGrid
-from beacon.models.fusion.cross_attention import coordinate_channels
+from beacon.models.fusion.cell_coordinates import coordinate_channels
 from beacon.models.fusion.nav_to_bev import NavToBEV
 from beacon.models.kinds import FusionOutput, Referent
 from beacon.registry import register

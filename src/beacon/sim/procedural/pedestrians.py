@@ -7,17 +7,36 @@ per timestep (1 s); a step that would bring two pedestrians closer than their ra
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from beacon.geometry.geodesic import descend, geodesic_distance
+from beacon.sim.procedural.catalogue import CLOTHING
 
 GRID_CELL = 0.1
 
 
-def simulate_pedestrians(scene, count: int, timesteps: int, rng: np.random.Generator) -> list:
-    """``count`` pedestrians with positions for ``timesteps`` steps in ``scene`` (a procedural Scene)."""
-    from beacon.sim.procedural.scene import Pedestrian, clothing
+@dataclass
+class Pedestrian:
+    """A person-sized cylinder pair moving along waypoints; ``positions[t]`` is its floor xy at timestep t."""
 
+    index: int
+    radius: float
+    height: float
+    legs: tuple[float, float, float]
+    torso: tuple[float, float, float]
+    positions: np.ndarray
+
+
+def clothing(rng: np.random.Generator) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Two different clothing colours (legs, torso)."""
+    first, second = rng.choice(len(CLOTHING), 2, replace=False)
+    return CLOTHING[int(first)], CLOTHING[int(second)]
+
+
+def simulate_pedestrians(scene, count: int, timesteps: int, rng: np.random.Generator) -> list[Pedestrian]:
+    """``count`` pedestrians with positions for ``timesteps`` steps in ``scene`` (a procedural Scene)."""
     radius = 0.24
     free = scene.world_grid(GRID_CELL, radius + 0.04)
     cells = np.argwhere(free)

@@ -10,8 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from beacon.sim.procedural.catalogue import CATEGORIES, CATEGORY_BY_NAME, CLOTHING, COLOURS, Category
+from beacon.sim.procedural.catalogue import CATEGORIES, CATEGORY_BY_NAME, COLOURS, Category
 from beacon.sim.procedural.layout import WALL_HEIGHT, Layout, Room, generate_layout
+from beacon.sim.procedural.pedestrians import Pedestrian, simulate_pedestrians
 
 AGENT_RADIUS = 0.18
 FURNITURE_CLEARANCE = 0.55  # free gap kept between pieces so the agent can pass
@@ -61,18 +62,6 @@ class Primitives:
     cyl_colour: np.ndarray
     cyl_pattern: np.ndarray
     cyl_instance: np.ndarray
-
-
-@dataclass
-class Pedestrian:
-    """A person-sized cylinder pair moving along waypoints; ``positions[t]`` is its floor xy at timestep t."""
-
-    index: int
-    radius: float
-    height: float
-    legs: tuple[float, float, float]
-    torso: tuple[float, float, float]
-    positions: np.ndarray
 
 
 @dataclass
@@ -307,19 +296,11 @@ def generate_scene(seed: int, num_pedestrians: tuple[int, int] = (1, 4), timeste
     static = _static_primitives(layout, objects, rng, instance_classes, instance_categories)
     floor_colours = rng.uniform(0.35, 0.75, (len(layout.rooms), 3)) * np.array([1.0, 0.85, 0.7])
     scene = Scene(seed, layout, objects, [], static, instance_classes, instance_categories, floor_colours)
-    from beacon.sim.procedural.pedestrians import simulate_pedestrians
-
     count = int(rng.integers(num_pedestrians[0], num_pedestrians[1] + 1))
     scene.pedestrians = simulate_pedestrians(scene, count, timesteps, rng)
     for person in scene.pedestrians:
         scene.instance_classes[scene._pedestrian_instance(person.index)] = "pedestrian"
     return scene
-
-
-def clothing(rng: np.random.Generator) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """Two different clothing colours (legs, torso)."""
-    first, second = rng.choice(len(CLOTHING), 2, replace=False)
-    return CLOTHING[int(first)], CLOTHING[int(second)]
 
 
 __all__ = ["AGENT_RADIUS", "WALL_HEIGHT", "Primitives", "Scene", "SceneObject", "generate_scene"]

@@ -1,12 +1,12 @@
-"""Evaluating a model on a split: predictions, the navigation metrics (full set and occluded subset), a table and
-pictures, written into a run folder. Used at the end of ``beacon.train`` and by ``beacon.eval``.
+"""Evaluating a model on a split: predictions, the navigation metrics (full set and occluded subset) and a table,
+written into a run folder. Used at the end of ``beacon.train`` and by ``beacon.eval``, which then draw the
+best / median / worst cases (:mod:`beacon.viz.cases`) from the result returned here.
 
 Writes ``metrics.json`` (``{"val": {...}, "val_occluded": {...}, "by_family": {...}, "by_relation": {...},
 "swap": {...}, "corrupted": {...}, "chance": {...}, "provenance": {...}}``: metrics in percent plus the sample
 count, broken down per instruction family and relation; the counterfactual-swap and corrupted-reference tests of
 whether the model reads the reference; the chance levels of the split (docs/metrics.md)),
-``eval/predictions.jsonl`` (``sample_id``, ``pred_xy``, ``target_xy``, ``occluded``), ``eval/table.md`` and
-``eval/viz/{best,median,worst}.png``.
+``eval/predictions.jsonl`` (``sample_id``, ``pred_xy``, ``target_xy``, ``occluded``) and ``eval/table.md``.
 """
 
 from __future__ import annotations
@@ -22,14 +22,13 @@ import torch
 from rich.progress import track
 from torch.utils.data import DataLoader, Subset
 
-from beacon.baselines.reference import median_train_distance
 from beacon.data.datamodule import collate
 from beacon.data.store import SplitDataset, manifest_fingerprint, read_manifest
 from beacon.distributed import rank_and_world
 from beacon.geometry import BEVGrid
-from beacon.metrics.chance import chance_levels
+from beacon.metrics.chance import chance_levels, median_train_distance
+from beacon.metrics.located import located_share, located_xy
 from beacon.metrics.navigation import PROTOCOL_VERSION, per_sample, summarise
-from beacon.metrics.referent import located_share, located_xy
 
 TABLE_KEYS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
 
@@ -272,19 +271,14 @@ def table(metrics: dict[str, dict]) -> str:
 
 def evaluate(
     model, dataset: SplitDataset, out_dir: str | Path, provenance_info: dict[str, Any], batch_size: int = 16
-) -> dict[str, Any]:
-    """Evaluate and write the run's evaluation files; returns the metrics.json content.
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Evaluate and write the run's evaluation files; returns the metrics.json content and the :func:`predict`
+    result.
 
     Under DDP every rank predicts its share and gets the metrics; global rank 0 alone writes the files.
     """
     result = predict(model, dataset, batch_size)
-
-    @torch.no_grad()
-    def heatmap(sample: dict) -> np.ndarray | None:
-        logits = model(collate([sample])).head.logits
-        return torch.sigmoid(logits[0]).numpy() if logits is not None else None
-
-    return write_evaluation(result, dataset, out_dir, provenance_info, heatmap, write=rank_and_world()[0] == 0)
+    return write_evaluation(result, dataset, out_dir, provenance_info, write=rank_and_world()[0] == 0), result
 
 
 def points_result(samples: list[dict], pred_xy: np.ndarray) -> dict[str, Any]:
@@ -306,12 +300,10 @@ def write_evaluation(
     dataset: SplitDataset,
     out_dir: str | Path,
     provenance_info: dict[str, Any],
-    heatmap=None,
     extra: dict[str, Any] | None = None,
     write: bool = True,
 ) -> dict[str, Any]:
-    """Score a :func:`predict`-style result and write ``metrics.json`` (plus ``extra`` blocks), ``eval/`` and
-    the best / median / worst pictures (``heatmap(sample)`` gives the (G, G) map to draw, or None)."""
+    """Score a :func:`predict`-style result and write ``metrics.json`` (plus ``extra`` blocks) and ``eval/``."""
     out = Path(out_dir)
     grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
     hits = per_sample(result["pred"], result["target"], result["traversable"], grid)
@@ -347,21 +339,4 @@ def write_evaluation(
     temporary = out / ".metrics.json.tmp"
     temporary.write_text(json.dumps(metrics, indent=1))
     temporary.replace(out / "metrics.json")
-    _pictures(dataset, result, out / "eval" / "viz", heatmap)
     return metrics
-
-
-def _pictures(dataset: SplitDataset, result: dict, folder: Path, heatmap) -> None:
-    from beacon.viz.prediction import render_prediction
-
-    error = torch.linalg.vector_norm(result["pred"] - result["target"], dim=1).numpy()
-    order = np.argsort(error)
-    for name, index in (("best", order[0]), ("median", order[len(order) // 2]), ("worst", order[-1])):
-        sample = dataset[int(index)]
-        render_prediction(
-            sample,
-            result["pred"][index].numpy(),
-            heatmap(sample) if heatmap is not None else None,
-            folder / f"{name}.png",
-            title=f"{name}: error {error[index]:.2f} m",
-        )
