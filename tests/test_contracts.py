@@ -1,7 +1,7 @@
 """Every registered component passes the contract of its kind, built from its config file as the app builds it.
 
-A component's config may interpolate the root config (``${data.grid.extent_m}``) and other components (a gate
-reads the branches' ``out_channels``), so each one is composed into the root config with ``model/<kind>=<name>``
+A component's config may interpolate the root config (``${data.grid.extent_m}``), so each one is composed into
+the root config with ``model/<kind>=<name>``
 (``+model/...`` for a group the root defaults lack) and built from ``cfg.model.<kind>`` the way the model builder
 does, with the run-time values of :mod:`tests.contracts.context` for constructor arguments its config leaves out.
 """
@@ -27,7 +27,7 @@ NEEDS = {
     ("vlm", "internvl_hf"): lambda: Path(str(compose(["model/vlm=internvl_hf"]).model.vlm.pretrained_path)).is_dir(),
 }
 #: Components a kind's configs refer to, chosen where the root defaults do not choose them already.
-COMPANIONS = {"gate": {"image_branch": "tiny_cnn", "geometry_branch": "second"}, "pos3d": {"vlm": "tiny"}}
+COMPANIONS = {"pos3d": {"vlm": "tiny"}}
 
 
 def compose_model(choices: dict[str, str], fill_in: dict[str, str] | None = None) -> DictConfig:

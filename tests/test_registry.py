@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 from typing import Protocol
 
 import pytest
@@ -94,3 +95,15 @@ def test_catalogue_cli_lists_components() -> None:
     )
     assert "scatter" in result.stdout and "torch_scatter" in result.stdout
     assert "TorchScatterExtension" in result.stdout
+
+
+def test_each_component_lives_in_the_folder_of_its_kind_and_the_file_of_its_name() -> None:
+    """src/beacon/models/<kind>/<name>.py, as conf/model/<kind>/<name>.yaml; the scatter backends, which the
+    geometry operations below the models use, in src/beacon/geometry/scatter.py. The catalogue shows that file."""
+    root = Path(__file__).resolve().parents[1]
+    for row in registry.catalogue_rows():
+        assert (root / row["source"]).is_file(), row
+        if row["kind"] == "scatter":
+            assert row["source"] == "src/beacon/geometry/scatter.py"
+        else:
+            assert row["source"] == f"src/beacon/models/{row['kind']}/{row['name']}.py", row

@@ -1,6 +1,6 @@
 # @package _global_
 # Beyond the paper: BEACON with the instruction-conditioned fusion (every BEV cell attends to the instruction's
-# token states; src/beacon/models/fusion/cross_attention.py) in place of the ConvFuser decoder. Everything else
+# token states; src/beacon/models/fusion/xattn.py) in place of the ConvFuser decoder. Everything else
 # is `experiment=full`. Its own row in every report; experiments/grounding/README.md says why it exists.
 defaults:
   - full

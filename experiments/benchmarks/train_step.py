@@ -23,7 +23,7 @@ import torch
 from benchmark_report import compose, machine_description, write_section
 from omegaconf import OmegaConf
 
-import beacon.models.bev.encoder as encoder_module
+import beacon.models.bev_encoder as encoder_module
 from beacon.data.datamodule import collate
 from beacon.data.store import MANIFEST, open_split
 from beacon.lit.stages import Stage1Module, Stage2Module

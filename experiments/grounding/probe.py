@@ -5,7 +5,7 @@ instruction states that say which object is meant, and the fusion that matches t
 first two away: F_BEV is the lifted raw colour of the views plus an obstacle and a coverage channel (computed once
 per observation, no learning), and the instruction is read by a small bidirectional transformer over word
 embeddings. Only a 3×3 conv stem on F_BEV, that text encoder and beacon's registered ``fusion=xattn``
-(:class:`~beacon.models.fusion.cross_attention.CrossAttentionFusion`) train, with ``loss=region_bce``. The score is
+(:class:`~beacon.models.fusion.xattn.CrossAttentionFusion`) train, with ``loss=region_bce``. The score is
 beacon's GeoAcc on the val split, per family, beside the random-object chance level.
 
 If the probe grounds, the fusion and the data can; the full model's failure is then in what it feeds the fusion.
@@ -42,13 +42,13 @@ from beacon.metrics.chance import random_object
 from beacon.metrics.evaluation import _breakdown, corrupted_diagnostic, swap_diagnostic
 from beacon.metrics.located import located_share, located_xy
 from beacon.metrics.navigation import per_sample, summarise
-from beacon.models.bev.lift import lift_to_bev
-from beacon.models.fusion.cross_attention import CrossAttentionFusion
 from beacon.models.fusion.referent import ReferentFusion
-from beacon.models.heads.grid_argmax import argmax_xy
+from beacon.models.fusion.xattn import CrossAttentionFusion
+from beacon.models.head.grid_argmax import argmax_xy
+from beacon.models.image_branch.lift import lift_to_bev
 from beacon.models.kinds import FusionOutput, HeadOutput
-from beacon.models.losses.referent import referent_loss
-from beacon.models.losses.region_bce import RegionBCELoss
+from beacon.models.loss.referent_cross_entropy import referent_loss
+from beacon.models.loss.region_bce import RegionBCELoss
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
 

@@ -6,7 +6,7 @@ decorator; importing its module is what registers it. Configs name classes by im
 the registry is never needed to build a model: it exists to list what is there, to reject duplicates, and to
 drive the contract tests and the registry↔YAML parity test.
 
-``python -m beacon.registry`` prints the catalogue.
+``python -m beacon.registry`` prints the catalogue (it takes no option: anything else is refused, with the usage).
 """
 
 from __future__ import annotations
@@ -49,6 +49,12 @@ class Entry:
     @property
     def import_path(self) -> str:
         return f"{self.cls.__module__}.{self.cls.__qualname__}"
+
+    @property
+    def source_file(self) -> str:
+        """The file that defines the class, relative to the repository root (``src/beacon/...``)."""
+        module = self.cls.__module__.split(".")
+        return "/".join(["src", *module]) + ".py"
 
     @property
     def config_file(self) -> str:
@@ -162,13 +168,14 @@ def load_all(packages: tuple[str, ...] = COMPONENT_PACKAGES) -> None:
 
 
 def catalogue_rows(repo_root: Path | None = None) -> list[dict[str, Any]]:
-    """One row per component: kind, name, class import path, config file (and whether it exists)."""
+    """One row per component: kind, name, class import path, source file, config file (and whether it exists)."""
     root = repo_root or Path(__file__).resolve().parents[2]
     return [
         {
             "kind": e.kind,
             "name": e.name,
             "class": e.import_path,
+            "source": e.source_file,
             "config": e.config_file,
             "config_exists": (root / e.config_file).is_file(),
         }
@@ -186,15 +193,25 @@ def main() -> None:
     )
     print_table(
         "registered components",
-        ("kind", "name", "class", "config file"),
+        ("kind", "name", "class", "source file", "config file"),
         [
-            (r["kind"], r["name"], r["class"], r["config"] if r["config_exists"] else f"{r['config']} (missing)")
+            (
+                r["kind"],
+                r["name"],
+                r["class"].rpartition(".")[2],
+                r["source"],
+                r["config"] if r["config_exists"] else f"{r['config']} (missing)",
+            )
             for r in catalogue_rows()
         ],
     )
 
 
 if __name__ == "__main__":
+    import argparse
+
+    # It takes no config and no option: anything else is refused with the usage.
+    argparse.ArgumentParser(prog="python -m beacon.registry", description="Print the component catalogue.").parse_args()
     # Run through the imported module, not this ``__main__`` copy, so there is one shared REGISTRY.
     from beacon.registry import main as registry_main
 

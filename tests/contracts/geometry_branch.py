@@ -6,8 +6,8 @@ import pytest
 import torch
 from torch import nn
 
-from beacon.models.bev.none import is_off
 from beacon.models.kinds import GeometryBranch
+from beacon.models.off_branch import is_off
 from tests.contracts.image_branch import check_gradients, synthetic_observation
 
 KIND = "geometry_branch"

@@ -10,8 +10,8 @@ import torch
 from torch import nn
 
 from beacon.geometry import rig
-from beacon.models.bev.none import is_off
 from beacon.models.kinds import ImageBranch
+from beacon.models.off_branch import is_off
 
 KIND = "image_branch"
 CAMERA_HEIGHT_M = 1.25

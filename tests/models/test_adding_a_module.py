@@ -25,9 +25,9 @@ def threshold_gate(tmp_path):
     text = DOC.read_text()
     code = re.search(r"```python\n(.*?)```", text, re.DOTALL).group(1)
     yaml = re.search(r"```yaml\n(.*?)```", text, re.DOTALL).group(1)
-    module_path = tmp_path / "threshold_gate.py"
+    module_path = tmp_path / "threshold.py"
     module_path.write_text(code)
-    spec = importlib.util.spec_from_file_location("beacon.models.bev.threshold_gate", module_path)
+    spec = importlib.util.spec_from_file_location("beacon.models.gate.threshold", module_path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
     spec.loader.exec_module(module)

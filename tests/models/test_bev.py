@@ -9,14 +9,17 @@ import torch
 from hydra.utils import instantiate
 
 from beacon.geometry import BEVGrid
-from beacon.models.bev.dinov2 import DINOv2ImageBranch
-from beacon.models.bev.encoder import BEVEncoder
-from beacon.models.bev.identity_gate import IdentityGate
-from beacon.models.bev.learned_gate import LearnedGate
-from beacon.models.bev.lift import lift_to_bev
-from beacon.models.bev.none import OffGeometryBranch, OffImageBranch, is_off
-from beacon.models.bev.second import SECONDGeometryBranch
-from beacon.models.bev.tiny_cnn import TinyCNNImageBranch
+from beacon.models.bev_encoder import BEVEncoder
+from beacon.models.composed import build_model
+from beacon.models.gate.identity import IdentityGate
+from beacon.models.gate.learned import LearnedGate
+from beacon.models.geometry_branch.none import OffGeometryBranch
+from beacon.models.geometry_branch.second import SECONDGeometryBranch
+from beacon.models.image_branch.dinov2_vits14 import DINOv2ImageBranch
+from beacon.models.image_branch.lift import lift_to_bev
+from beacon.models.image_branch.none import OffImageBranch
+from beacon.models.image_branch.tiny_cnn import TinyCNNImageBranch
+from beacon.models.off_branch import is_off
 from tests.contracts.image_branch import synthetic_observation
 from tests.test_contracts import compose_model
 
@@ -242,11 +245,16 @@ def test_off_branches() -> None:
 
 
 def test_gate_channels_follow_the_composed_branches() -> None:
-    cfg = compose_model({"image_branch": "tiny_cnn", "geometry_branch": "none", "gate": "identity"})
-    gate = instantiate(cfg.model.gate)
-    assert (gate.image_channels, gate.geometry_channels) == (32, 0)
-    cfg = compose_model({"image_branch": "tiny_cnn", "geometry_branch": "second", "gate": "learned"})
-    assert (instantiate(cfg.model.gate).image_channels, instantiate(cfg.model.gate).geometry_channels) == (32, 64)
+    """The builder fills the gate's channel counts from the branches it built (the YAML does not set them)."""
+    for choice, expected in (
+        ({"image_branch": "tiny_cnn", "geometry_branch": "none", "gate": "identity"}, (32, 0)),
+        ({"image_branch": "tiny_cnn", "geometry_branch": "second", "gate": "learned"}, (32, 64)),
+        ({"image_branch": "none", "geometry_branch": "second", "gate": "identity"}, (0, 64)),
+    ):
+        cfg = compose_model(choice)
+        assert "image_channels" not in cfg.model.gate
+        gate = build_model(cfg.model, BEVGrid(6.4, 0.2)).bev_encoder.gate
+        assert (gate.image_channels, gate.geometry_channels) == expected
     assert instantiate(cfg.model.geometry_branch).grid == BEVGrid(6.4, 0.2)
 
 

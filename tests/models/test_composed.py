@@ -64,6 +64,7 @@ def _names(rep: dict) -> dict:
                 "geometry_branch": "none",
                 "gate": "none",
                 "fusion": "none",
+                "scatter": "none",
             },
             "heatmap",
             ["stage1", "stage2"],
@@ -78,6 +79,7 @@ def _names(rep: dict) -> dict:
                 "geometry_branch": "none",
                 "gate": "none",
                 "fusion": "none",
+                "scatter": "none",
             },
             "point",
             ["stage1", "stage2"],
@@ -121,10 +123,35 @@ def test_inspect_cli_json() -> None:
         "fusion",
         "head",
         "loss",
+        "scatter",
     }
     assert rep["components"]["gate"]["name"] == "identity" and rep["output"] == "heatmap"
     for component in rep["components"].values():
         assert set(component) == {"name", "class", "trainable_params", "frozen_params"}
+
+
+def test_a_head_without_a_fusion_gets_none_and_the_fusion_choice_changes_nothing() -> None:
+    """head=point_xattn takes no fusion: none is built, so whichever fusion the config names, the same seed gives
+    the same weights (a fusion built and dropped would consume random numbers before the head)."""
+    states = []
+    for fusion in ("convfuser", "xattn"):
+        torch.manual_seed(0)
+        model = build_model(
+            compose(["experiment=full", "+ablation=no_bev_output", f"model/fusion={fusion}"]).model, GRID
+        )
+        assert model.components()["fusion"] is None
+        states.append(model.state_dict())
+    assert states[0].keys() == states[1].keys()
+    assert all(torch.equal(states[0][k], states[1][k]) for k in states[0])
+
+
+def test_model_scatter_is_the_backend_of_every_bev_branch() -> None:
+    pytest.importorskip("torch_scatter")
+    for choice in ("torch", "torch_scatter"):
+        model = build_model(compose(["experiment=full", f"model/scatter={choice}"]).model, GRID)
+        encoder = model.bev_encoder
+        assert model.scatter.name == choice
+        assert encoder.image_branch.scatter_backend == encoder.geometry_branch.scatter_backend == choice
 
 
 def test_incompatible_combinations_are_refused() -> None:

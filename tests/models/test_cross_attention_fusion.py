@@ -7,7 +7,7 @@ import torch
 
 from beacon.geometry import BEVGrid
 from beacon.models.fusion.cell_coordinates import coordinate_channels
-from beacon.models.fusion.cross_attention import CrossAttentionFusion
+from beacon.models.fusion.xattn import CrossAttentionFusion
 
 GRID = BEVGrid(6.4, 0.2)  # G = 64, worked at 32 and upsampled
 

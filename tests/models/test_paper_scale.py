@@ -10,8 +10,8 @@ from transformers import InternVLConfig, InternVLForConditionalGeneration, Inter
 from beacon.config import compose
 from beacon.geometry import BEVGrid
 from beacon.models.composed import build_model
+from beacon.models.pos3d.mlp import MLPPositionEncoding3D
 from beacon.models.vlm.ego_aligned import EgoAlignedVLM
-from beacon.models.vlm.pos3d_mlp import MLPPositionEncoding3D
 from beacon.models.vlm.tokenizer import IMAGE_TOKEN, build_tokenizer
 from tests.contracts.vlm import synthetic_batch
 

@@ -9,8 +9,8 @@ import torch
 
 from beacon.metrics.located import located_share, located_xy
 from beacon.models.kinds import HeadOutput, Referent
-from beacon.models.losses.referent import referent_loss
-from beacon.models.losses.region_bce import RegionBCELoss
+from beacon.models.loss.referent_cross_entropy import referent_loss
+from beacon.models.loss.region_bce import RegionBCELoss
 
 # four cells on a line, 1 m apart; the grid's half-extent is 2 m
 CELLS = torch.tensor([[-1.5, 0.0], [-0.5, 0.0], [0.5, 0.0], [1.5, 0.0]])

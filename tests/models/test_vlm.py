@@ -8,9 +8,9 @@ import torch
 from transformers import InternVLConfig, InternVLForConditionalGeneration, InternVLVisionConfig, Qwen2Config
 
 from beacon.geometry import rig, unproject_depth
+from beacon.models.pos3d.mlp import MLPPositionEncoding3D
 from beacon.models.vlm.internvl_hf import InternVLHF
 from beacon.models.vlm.patch_xyz import patch_positions
-from beacon.models.vlm.pos3d_mlp import MLPPositionEncoding3D
 from beacon.models.vlm.tiny import TinyVLM
 from beacon.models.vlm.tokenizer import IMAGE_TOKEN, NAV_TOKEN, UNK, build_tokenizer
 from tests.contracts.vlm import synthetic_batch

@@ -1,7 +1,7 @@
 # Beyond the paper: every BEV cell attends to the instruction's token states (and [NAV]) on a coarser working
 # grid, a [NAV]-cell similarity map, dilated convolutions, bilinear upsampling to G. See
-# src/beacon/models/fusion/cross_attention.py; bev_channels, nav_dim, grid_* are filled in by the model builder.
-_target_: beacon.models.fusion.cross_attention.CrossAttentionFusion
+# src/beacon/models/fusion/xattn.py; bev_channels, nav_dim, grid_* are filled in by the model builder.
+_target_: beacon.models.fusion.xattn.CrossAttentionFusion
 work_size: 32
 channels: 64
 heads: 4

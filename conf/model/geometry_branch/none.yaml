@@ -1,2 +1,2 @@
 # No geometry branch (the img_only ablation): F_BEV is built from the image branch and M only.
-_target_: beacon.models.bev.none.OffGeometryBranch
+_target_: beacon.models.geometry_branch.none.OffGeometryBranch

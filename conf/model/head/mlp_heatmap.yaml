@@ -1,3 +1,3 @@
 # Heatmap from F_NAV alone (no BEV encoder).
-_target_: beacon.models.heads.mlp_heatmap.MLPHeatmapHead
+_target_: beacon.models.head.mlp_heatmap.MLPHeatmapHead
 hidden: 512

@@ -1,3 +1,3 @@
 # Regress the target point from F_NAV (VLM + point head).
-_target_: beacon.models.heads.point_mlp.PointMLPHead
+_target_: beacon.models.head.point_mlp.PointMLPHead
 hidden: 256

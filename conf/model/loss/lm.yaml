@@ -1,2 +1,2 @@
 # Stage 1: language modelling on the templated answer tokens.
-_target_: beacon.models.losses.lm.LanguageModellingLoss
+_target_: beacon.models.loss.lm.LanguageModellingLoss

@@ -1,3 +1,3 @@
 # Smooth-L1 on the regressed point (point heads).
-_target_: beacon.models.losses.point.PointLoss
+_target_: beacon.models.loss.point.PointLoss
 beta: 0.5

@@ -1,7 +1,7 @@
 # BCE of every cell against the geodesic target region (heatmap heads).
-_target_: beacon.models.losses.region_bce.RegionBCELoss
+_target_: beacon.models.loss.region_bce.RegionBCELoss
 pos_weight: 10.0
 # Beyond the paper, off: > 0 adds that times the cross-entropy of the fusion's referent distributions against the
-# referred objects' centres (needs model/fusion=referent; see src/beacon/models/losses/referent.py).
+# referred objects' centres (needs model/fusion=referent; see src/beacon/models/loss/referent_cross_entropy.py).
 referent_weight: 0.0
 referent_sigma_m: 0.4

@@ -1,5 +1,5 @@
 # E3D: two-layer MLP of each patch's agent-frame position, added before pixel shuffle and the projector.
-_target_: beacon.models.vlm.pos3d_mlp.MLPPositionEncoding3D
+_target_: beacon.models.pos3d.mlp.MLPPositionEncoding3D
 width: ${model.vlm.vision_width}
 hidden: 256
 scale_m: ${data.grid.extent_m}

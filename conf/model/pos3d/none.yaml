@@ -1,2 +1,2 @@
 # No 3D position encoding (the no_3dpe ablation).
-_target_: beacon.models.vlm.pos3d_none.NoPositionEncoding3D
+_target_: beacon.models.pos3d.none.NoPositionEncoding3D

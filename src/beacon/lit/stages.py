@@ -20,7 +20,7 @@ from beacon.geometry import BEVGrid
 from beacon.lit.schedule import warmup_cosine
 from beacon.metrics import NavigationMetric
 from beacon.models.composed import build_model, build_vlm
-from beacon.models.losses.lm import LanguageModellingLoss
+from beacon.models.loss.lm import LanguageModellingLoss
 
 
 class NonFiniteLossError(FloatingPointError):

@@ -18,16 +18,15 @@ from hydra.utils import get_class
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
+from beacon import registry
 from beacon.geometry import BEVGrid
-from beacon.models.bev.encoder import BEVEncoder
-from beacon.models.bev.none import is_off
-from beacon.models.kinds import HeadOutput, VLMOutput
+from beacon.models.bev_encoder import BEVEncoder, refuse_both_branches_off
+from beacon.models.kinds import CompositionError, HeadOutput, VLMOutput
 
-KINDS = ("vlm", "pos3d", "image_branch", "geometry_branch", "gate", "fusion", "head", "loss")
-
-
-class CompositionError(ValueError):
-    """A combination of components that cannot work together, with the reason."""
+#: The model's component kinds, each a config group ``model/<kind>``: every kind of the registry, in the order
+#: models/kinds.py defines them (the data flow of docs/architecture.md), then the scatter backend.
+KINDS: tuple[str, ...] = tuple(sorted(registry.REGISTRY.kinds, key=lambda kind: kind == "scatter"))
+__all__ = ["KINDS", "BeaconModel", "CompositionError", "ModelOutput", "build_model", "build_vlm"]
 
 
 def instantiate_with(node: DictConfig | dict, context: dict[str, Any]) -> Any:
@@ -56,8 +55,10 @@ class BeaconModel(nn.Module):
         loss: nn.Module,
         bev_encoder: BEVEncoder | None,
         names: dict[str, str] | None = None,
+        scatter: object | None = None,
     ) -> None:
         super().__init__()
+        self.scatter = scatter  # the scatter backend of the BEV branches (no parameters)
         self.vlm = vlm
         self.bev_encoder = bev_encoder
         self.head = head
@@ -75,10 +76,11 @@ class BeaconModel(nn.Module):
         """(B, 2) agent-frame navigation targets in metres."""
         return self.head.predict_xy(output.head)
 
-    def components(self) -> dict[str, nn.Module | None]:
-        """kind -> module (None for a kind that is off), for inspection."""
+    def components(self) -> dict[str, object | None]:
+        """kind -> component (None for a kind this model does not build), for inspection."""
         encoder = self.bev_encoder
         return {
+            "scatter": self.scatter,
             "vlm": self.vlm,
             "pos3d": self.vlm.pos3d,
             "image_branch": encoder.image_branch if encoder is not None else None,
@@ -99,9 +101,10 @@ def check_composition(model_cfg: DictConfig) -> None:
             f"loss {model_cfg.loss._target_} needs a {loss.requires} head, but head "
             f"{model_cfg.head._target_} outputs a {head.output}"
         )
-    branches_off = [is_off(get_class(model_cfg[k]._target_)) for k in ("image_branch", "geometry_branch")]
-    if head.uses_bev and all(branches_off):
-        raise CompositionError(f"head {model_cfg.head._target_} uses F_BEV, but both BEV branches are off")
+    if head.uses_bev:
+        refuse_both_branches_off(
+            get_class(model_cfg.image_branch._target_), get_class(model_cfg.geometry_branch._target_)
+        )
 
 
 def grid_context(grid: BEVGrid) -> dict[str, Any]:
@@ -116,30 +119,31 @@ def build_vlm(model_cfg: DictConfig, grid: BEVGrid) -> nn.Module:
 
 
 def build_model(model_cfg: DictConfig, grid: BEVGrid) -> BeaconModel:
-    """The model described by the ``model`` config subtree on ``grid``."""
+    """The model described by the ``model`` config subtree on ``grid``: only what its head takes (the BEV encoder
+    for a head that uses F_BEV, a fusion for a head whose constructor names one)."""
     check_composition(model_cfg)
     context = grid_context(grid)
     vlm = build_vlm(model_cfg, grid)
     context["nav_dim"] = vlm.hidden_size
-
     head_cls = get_class(model_cfg.head._target_)
-    encoder = None
+    scatter, encoder = None, None
     if head_cls.uses_bev:
+        scatter = instantiate_with(model_cfg.scatter, {})
+        context["scatter_backend"] = scatter.name
         image = instantiate_with(model_cfg.image_branch, context)
         geometry = instantiate_with(model_cfg.geometry_branch, context)
         gate_context = {**context, "image_channels": image.out_channels, "geometry_channels": geometry.out_channels}
         gate = instantiate_with(model_cfg.gate, gate_context)
         encoder = BEVEncoder(image, geometry, gate, grid.extent_m, grid.cell_m)
         context["bev_channels"] = encoder.out_channels
+    if "fusion" in inspect.signature(head_cls.__init__).parameters:
         context["fusion"] = instantiate_with(model_cfg.fusion, context)
     head = instantiate_with(model_cfg.head, context)
     loss = instantiate_with(model_cfg.loss, context)
-    return BeaconModel(vlm, head, loss, encoder, component_names(model_cfg))
+    return BeaconModel(vlm, head, loss, encoder, component_names(model_cfg), scatter)
 
 
 def component_names(model_cfg: DictConfig) -> dict[str, str]:
     """kind -> registered name of the class its config node targets."""
-    from beacon import registry
-
     by_path = {e.import_path: e.name for e in registry.entries()}
     return {kind: by_path.get(str(model_cfg[kind]._target_), str(model_cfg[kind]._target_)) for kind in KINDS}

@@ -1,4 +1,4 @@
-"""The model's component kinds and their interfaces (DESIGN §5). Shapes follow DESIGN §3.
+"""The model's component kinds and their interfaces (docs/architecture.md). Shapes follow docs/geometry.md.
 
 B batch, V views, H×W image, G BEV grid side, T tokens, D language-model width.
 """
@@ -11,6 +11,10 @@ from typing import Protocol, runtime_checkable
 import torch
 
 from beacon.registry import define_kind
+
+
+class CompositionError(ValueError):
+    """A combination of components that cannot work together, with the reason."""
 
 
 @dataclass

@@ -18,7 +18,7 @@ from timm.models.vision_transformer import checkpoint_filter_fn
 from torch import nn
 
 from beacon.geometry import BEVGrid
-from beacon.models.bev.lift import lift_to_bev
+from beacon.models.image_branch.lift import lift_to_bev
 from beacon.registry import register
 from beacon.safe_load import load_checkpoint
 

@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from beacon.geometry import BEVGrid
-from beacon.models.heads.grid_argmax import argmax_xy
+from beacon.models.head.grid_argmax import argmax_xy
 from beacon.models.kinds import FusionOutput, HeadOutput
 from beacon.registry import register
 

@@ -1,5 +1,5 @@
 """``loss=region_bce``: BCE of every BEV cell against the geodesic target region (paper §IV-D), plus, beyond the
-paper and off by default, the referent supervision of :mod:`beacon.models.losses.referent`."""
+paper and off by default, the referent supervision of :mod:`beacon.models.loss.referent_cross_entropy`."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import torch
 from torch import nn
 
 from beacon.models.kinds import HeadOutput
-from beacon.models.losses.referent import referent_loss
+from beacon.models.loss.referent_cross_entropy import referent_loss
 from beacon.registry import register
 
 

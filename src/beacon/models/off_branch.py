@@ -1,4 +1,5 @@
-"""The "off" BEV branches of the ablations (img_only, geom_only): components that mark a branch as absent.
+"""What the "off" BEV branches of the ablations (img_only, geom_only) share: ``image_branch=none`` and
+``geometry_branch=none`` mark a branch as absent.
 
 An off branch has ``out_channels`` 0 and cannot be called; the encoder tests :func:`is_off` and passes None to the
 gate in its place, so "off" never means a tensor of zeros.
@@ -10,8 +11,6 @@ from typing import NoReturn
 
 from torch import nn
 
-from beacon.registry import register
-
 
 class OffBranch(nn.Module):
     """A BEV branch that is switched off: no features, no parameters."""
@@ -22,22 +21,8 @@ class OffBranch(nn.Module):
     def forward(self, *args: object, **kwargs: object) -> NoReturn:
         raise RuntimeError(
             f"the {self.branch} is off ({type(self).__name__}) and produces no features; "
-            "check beacon.models.bev.none.is_off(component) and pass None in its place"
+            "check beacon.models.off_branch.is_off(component) and pass None in its place"
         )
-
-
-@register("image_branch", "none")
-class OffImageBranch(OffBranch):
-    """No image branch (the geom_only ablation)."""
-
-    branch = "image branch"
-
-
-@register("geometry_branch", "none")
-class OffGeometryBranch(OffBranch):
-    """No geometry branch (the img_only ablation)."""
-
-    branch = "geometry branch"
 
 
 def is_off(component: object) -> bool:

@@ -6,8 +6,17 @@ import torch
 from torch import nn
 
 from beacon.geometry import BEVGrid, freespace_from_depth
-from beacon.models.bev.none import is_off
-from beacon.models.kinds import Gate, GeometryBranch, ImageBranch
+from beacon.models.kinds import CompositionError, Gate, GeometryBranch, ImageBranch
+from beacon.models.off_branch import is_off
+
+
+def refuse_both_branches_off(image_branch: object, geometry_branch: object) -> None:
+    """CompositionError when both branches (instances, or classes such as configs' ``_target_``) are off."""
+    if is_off(image_branch) and is_off(geometry_branch):
+        raise CompositionError(
+            "both BEV branches are off (image_branch=none, geometry_branch=none), so F_BEV would "
+            "hold only the free-space cue; switch one on or use a head that does not use F_BEV"
+        )
 
 
 class BEVEncoder(nn.Module):
@@ -28,11 +37,7 @@ class BEVEncoder(nn.Module):
         freespace_pixel_stride: int = 2,
     ) -> None:
         super().__init__()
-        if is_off(image_branch) and is_off(geometry_branch):
-            raise ValueError(
-                "both BEV branches are off (image_branch=none, geometry_branch=none), so F_BEV would "
-                "hold only the free-space cue; switch one on or use a head that does not use F_BEV"
-            )
+        refuse_both_branches_off(image_branch, geometry_branch)
         self.grid = BEVGrid(grid_extent_m, grid_cell_m)
         for name, branch in (("image", image_branch), ("geometry", geometry_branch)):
             given = branch.out_channels
