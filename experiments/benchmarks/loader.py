@@ -1,11 +1,11 @@
 """Data-loader benchmark: train batches per second from the built dataset against the Stage-2 step time.
 
-``BeaconDataModule(cfg.data.root)`` on the train split (shuffled by its ResumableShuffle, collated into the DESIGN §3
-batch) at the default config's Stage-2 batch size and ``data.loader.num_workers``; the first batch (worker start-up
-included) is reported apart, the rest as the mean over ``--batches``. The Stage-2 step (forward + backward + AdamW,
-tiny preset ``experiment=full``) is measured in the same run by ``train_step.stage2`` unless ``--step-seconds``
-gives it. The loader keeps up when its seconds per batch are below the step's. Nothing is built: without a
-dataset the script says so and exits.
+``BeaconDataModule(cfg.data.root)`` on the train split (shuffled by its ResumableShuffle, collated into the batch
+of docs/geometry.md) at the default config's Stage-2 batch size and ``data.loader.num_workers``; the first batch
+(worker start-up included) is reported apart, the rest as the mean over ``--batches``. The Stage-2 step (forward +
+backward + AdamW, tiny preset ``experiment=full``) is measured in the same run by ``train_step.stage2`` unless
+``--step-seconds`` gives it. The loader keeps up when its seconds per batch are below the step's. Nothing is built:
+without a dataset the script says so and exits.
 
     python experiments/benchmarks/loader.py                         # prints markdown
     python experiments/benchmarks/loader.py --write docs/benchmarks.md

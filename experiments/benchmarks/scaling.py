@@ -2,7 +2,7 @@
 views, with a fitted growth exponent per axis and a log-log plot of each into ``docs/images/scaling_<axis>.png``.
 
 The tiny preset (``experiment=full``, random weights, ``Stage2Module`` as in training) on a synthetic batch in the
-DESIGN §3 layout — no dataset. One axis varies at a time around G = 64, 112² images, 4 views: the grid through
+docs/geometry.md layout — no dataset. One axis varies at a time around G = 64, 112² images, 4 views: the grid through
 ``data.grid.cell_m`` = 2·6.4 m / G (the grid spans ±``extent_m``), the depth points through ``data.image_size``
 (the VLM is rebuilt for it), the views by feeding the first V of the four views to the BEV encoder (the VLM's
 prompt has exactly four view slots, so it always sees all four). Peak memory: the peak resident set size of the

@@ -6,7 +6,7 @@
 
 Inputs, for one sample (a batch adds a leading B and takes a list of instructions): ``rgb`` uint8 (V, H, W, 3)
 channels last, ``depth`` (V, H, W) z-depth in metres, ``intrinsics`` (V, 3, 3), ``cam_to_agent`` (V, 4, 4) rigid
-camera-to-agent transforms (x forward, y left, z up; DESIGN §3), numpy arrays or tensors. They are checked by
+camera-to-agent transforms (x forward, y left, z up; docs/geometry.md), numpy arrays or tensors. They are checked by
 :func:`beacon.data.validate.check_batch`: anything unusable is an :class:`~beacon.data.validate.InputError` naming
 the argument; NaN / infinite / negative depth is treated as invalid and counted in ``Affordance.invalid_depth``.
 """

@@ -1,4 +1,4 @@
-"""BEVGrid against DESIGN §3, worked by hand."""
+"""BEVGrid against docs/geometry.md, worked by hand."""
 
 from __future__ import annotations
 

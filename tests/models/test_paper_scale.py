@@ -27,6 +27,10 @@ def test_paper_config() -> None:
     assert not vlm.train_vision_tower and not vlm.train_language_model and vlm.vision_width == 1024
     assert cfg.model.image_branch._target_.endswith("DINOv2ImageBranch") and cfg.model.image_branch.freeze
     assert list(cfg.stages) == ["stage1", "stage2"]
+    # Self-contained: the paper's optimiser, accumulation and precision, and where the DINOv2 weights are read.
+    assert cfg.optim.stage2.batch_size == 4 and cfg.optim.stage2.lr == 2.0e-5 and cfg.optim.stage1.max_steps == -1
+    assert cfg.trainer.accumulate_grad_batches == 2 and cfg.trainer.precision == "bf16-mixed"
+    assert cfg.model.image_branch.weights_path.endswith("dinov2_vits14.safetensors")
 
 
 def test_internvl2_2b_sized_vlm_on_the_meta_device() -> None:
@@ -69,7 +73,10 @@ def test_internvl2_2b_sized_vlm_on_the_meta_device() -> None:
 
 
 def test_paper_bev_encoder_and_decoder_run_at_full_size() -> None:
-    cfg = compose(["experiment=paper", "model/vlm=tiny", "model.vlm.image_size=448"])  # a small VLM, paper BEV path
+    # A small VLM, the paper BEV path; DINOv2 randomly initialised (its weights file is a local download).
+    cfg = compose(
+        ["experiment=paper", "model/vlm=tiny", "model.vlm.image_size=448", "model.image_branch.weights_path=null"]
+    )
     model = build_model(cfg.model, BEVGrid(6.4, 0.1))
     batch = synthetic_batch(batch=1, size=448)
     with torch.no_grad():

@@ -1,4 +1,4 @@
-"""The LightningDataModule: batches in the DESIGN §3 layout, with a tokenisation hook for the VLM.
+"""The LightningDataModule: batches in the layout of docs/geometry.md, with a tokenisation hook for the VLM.
 
 Batch (dict): ``rgb`` uint8 (B, V, 3, H, W); ``depth`` float32 (B, V, H, W) (0 = invalid); ``intrinsics``
 (B, V, 3, 3); ``cam_to_agent`` (B, V, 4, 4); ``target_xy`` (B, 2); ``region_mask`` and ``traversable`` bool

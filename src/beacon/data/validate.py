@@ -2,7 +2,7 @@
 repair for what can.
 
 Refused with :class:`InputError` (the message names the argument, what was expected and what came): wrong
-dtypes, shapes that disagree with each other or with the DESIGN §3 layout, a number of views other than the
+dtypes, shapes that disagree with each other or with the layout of docs/geometry.md, a number of views other than the
 model's, non-finite or non-positive focal lengths, non-rigid ``cam_to_agent`` (rotation not orthonormal within
 ``1e-3``, a reflection, or a bottom row other than ``0 0 0 1``), and empty instructions.
 
@@ -62,8 +62,8 @@ def sanitise_depth(depth):
 
 
 def check_batch(batch: dict[str, Any], num_views: int | None = None) -> dict[str, Any]:
-    """Validate the observation keys of a DESIGN §3 batch; returns a copy whose ``depth`` has invalid values zeroed,
-    with ``invalid_depth`` (int) added. ``num_views``: the model's view count, when it is fixed."""
+    """Validate the observation keys of a batch (docs/geometry.md); returns a copy whose ``depth`` has invalid
+    values zeroed, with ``invalid_depth`` (int) added. ``num_views``: the model's view count, when it is fixed."""
     for key in ("rgb", "depth", "intrinsics", "cam_to_agent", "instruction"):
         _expect(key in batch, f"the batch has no {key!r} (keys: {sorted(batch)})")
     rgb, depth, intrinsics, cam_to_agent = (batch[k] for k in ("rgb", "depth", "intrinsics", "cam_to_agent"))

@@ -1,4 +1,4 @@
-"""The ego-centric bird's-eye-view grid (DESIGN §3).
+"""The ego-centric bird's-eye-view grid (docs/geometry.md).
 
 The grid covers x, y ∈ [−extent, +extent) in the agent frame (x forward, y left). Cell (i, j) has its centre at
 x = extent − (i + 0.5)·cell, y = extent − (j + 0.5)·cell, so row 0 is the far front edge and column 0 the far

@@ -1,4 +1,4 @@
-"""Pinhole camera maths and the surround-view rig (DESIGN §3).
+"""Pinhole camera maths and the surround-view rig (docs/geometry.md).
 
 Camera frame: OpenCV (x right, y down, z forward). Depth is z-depth in metres, 0 marks an invalid pixel.
 Pixel (row v, col u) is the ray through image coordinates (u + 0.5, v + 0.5); a centred camera has cx = W/2,

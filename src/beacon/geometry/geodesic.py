@@ -1,4 +1,4 @@
-"""Geodesic distances on a traversable BEV map (DESIGN §3).
+"""Geodesic distances on a traversable BEV map (docs/geometry.md).
 
 8-connected moves between traversable cells: orthogonal steps cost ``cell_m``, diagonal steps ``cell_m·√2``,
 and a diagonal step is allowed only when both orthogonal neighbours it passes are traversable (no corner

@@ -3,7 +3,7 @@ optimiser steps and at the end, drawn as one strip of BEV panels, saved as ``<st
 the run's logger when it takes images (TensorBoard's ``add_image``, wandb's ``log_image``; CSV keeps the files).
 At the end, each sample is also drawn in the full Figure-4 layout (``final_<k>.png``, as ``beacon.viz.predictions``).
 
-Each panel (nearest-upscaled, row = +x forward, column = +y left as in DESIGN §3): the predicted probability in
+Each panel (nearest-upscaled, row = +x forward, column = +y left as in docs/geometry.md): the predicted probability in
 red (opacity 0.75 × p) over the traversable map (light grey; structure dark), the target region's outline in
 green, the target cell yellow and the predicted cell blue.
 """

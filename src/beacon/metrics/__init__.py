@@ -1,4 +1,4 @@
-"""Navigation metrics (DESIGN §7): GeoAcc, EucAcc, SIR, GeoAcc_snap, with bootstrap confidence intervals."""
+"""Navigation metrics (docs/metrics.md): GeoAcc, EucAcc, SIR, GeoAcc_snap, with bootstrap confidence intervals."""
 
 from beacon.metrics.navigation import THRESHOLDS, NavigationMetric, bootstrap_ci, score_points
 

@@ -1,4 +1,5 @@
-"""The navigation metrics exactly per DESIGN §7, and a torchmetrics ``Metric`` that gathers them across ranks.
+"""The navigation metrics exactly as docs/metrics.md defines them, and a torchmetrics ``Metric`` that gathers them
+across ranks.
 
 For each sample, p is the predicted point (the argmax cell centre or the regressed point) and p* the target; the
 target cell is snapped to its nearest traversable cell if it is not traversable itself.

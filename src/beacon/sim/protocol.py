@@ -1,7 +1,7 @@
 """The simulator protocol: everything the construction pipeline may ask of a simulator, and nothing more.
 
 World frame: metres, z up, floor at the scene's floor height. A :class:`Pose` places the agent (x, y on the
-floor, yaw about +z; yaw 0 looks along world +x). Everything returned in the *agent* frame follows DESIGN §3.
+floor, yaw about +z; yaw 0 looks along world +x). Everything returned in the *agent* frame follows docs/geometry.md.
 """
 
 from __future__ import annotations

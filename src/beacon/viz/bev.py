@@ -1,4 +1,4 @@
-"""Drawing on the BEV grid in the DESIGN §3 picture convention: forward up, the agent's left on the left."""
+"""Drawing on the BEV grid in the picture convention of docs/geometry.md: forward up, the agent's left on the left."""
 
 from __future__ import annotations
 

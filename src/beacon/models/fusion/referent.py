@@ -2,18 +2,16 @@
 
 Beyond the paper. A landmark instruction ("go behind the red sofa") names an object and a relation to it; the
 target is an offset from that object that depends on the relation and on the direction from the agent to the
-object. The ConvFuser and the cross-attention fusion have to learn both steps inside convolutions; on the
-embedded benchmark neither gets past what picking a random object would score (experiments/grounding/). This
-fusion makes the two steps explicit:
+object. The ConvFuser and the cross-attention fusion have to learn both steps inside convolutions; this fusion
+makes them explicit (what it was measured to do: experiments/grounding/README.md):
 
 1. F_BEV pooled to a coarser ``work_size`` grid plus five coordinate channels (x, y, r, cos θ, sin θ), a 1×1
    convolution → cell features;
 2. ``referents`` reference vectors, each attention-pooled from the LayerNormed instruction token states (the
    query of the pooling comes from [NAV]); each is matched against every cell by a dot product times
    ``match_scale`` and a **softmax over the cells** gives a distribution p_r over where the referent is, and its
-   mean position μ_r (metres). The scale sets how peaked p_r can get early in training: with the attention
-   convention 1/√channels (the default) the probe's localiser learns slowly, with 8 much faster
-   (experiments/grounding/README.md, fifth session);
+   mean position μ_r (metres). The scale sets how peaked p_r can get early in training (default: the attention
+   convention 1/√channels);
 3. for every cell and referent: p_r / max p_r, and the cell's offset from μ_r along the agent→μ_r direction and
    across it, and its length (÷ extent) — so "behind", "left of" and "between" become fixed patterns in the
    referents' frames;

@@ -1,8 +1,7 @@
 """``fusion=xattn``: instruction-conditioned fusion — every BEV cell attends to the instruction's token states.
 
-Beyond the paper (its decoder, ``fusion=convfuser``, only sees F_NAV through a broadcast map). The recipe is the
-one a feasibility run on the embedded benchmark found to ground landmark references (issue 10's measurements,
-experiments/grounding/README.md):
+Beyond the paper (its decoder, ``fusion=convfuser``, only sees F_NAV through a broadcast map); what it was
+measured to do is in experiments/grounding/README.md. The layers:
 
 1. F_BEV pooled to a coarser ``work_size`` grid, projected to ``channels``, plus five coordinate channels
    (x, y, r, cos θ, sin θ of the cell centre, agent frame);

@@ -21,11 +21,12 @@ class TinyCNNImageBranch(nn.Module):
     """conv 3→16 (stride 2) → conv 16→32 (stride 2) → conv 32→C, BN + ReLU between, on every view.
 
     The map is resampled bilinearly to stride ``feature_stride`` when that differs from the CNN's stride 4, then
-    lifted with :func:`~beacon.models.image_branch.lift.lift_to_bev`. rgb (B, V, 3, H, W) in [0, 1], depth (B, V, H, W),
-    intrinsics (B, V, 3, 3), cam_to_agent (B, V, 4, 4) -> (B, out_channels, G, G). H and W must be multiples of
-    ``feature_stride``. With ``raw_colour`` the last three of the ``out_channels`` are not learnt: the views' mean
-    R, G, B over each ``feature_stride`` block, lifted beside the CNN's ``out_channels - 3`` (beyond the paper: F_BEV
-    then holds each cell's colour from the first step; experiments/grounding/).
+    lifted with :func:`~beacon.models.image_branch.lift.lift_to_bev`. rgb (B, V, 3, H, W) in [0, 1],
+    depth (B, V, H, W), intrinsics (B, V, 3, 3), cam_to_agent (B, V, 4, 4) -> (B, out_channels, G, G); H and W
+    must be multiples of ``feature_stride``. With ``raw_colour`` the last three of the ``out_channels`` are not
+    learnt: the views' mean R, G, B over each ``feature_stride`` block, lifted beside the CNN's
+    ``out_channels - 3`` (beyond the paper: F_BEV then holds each cell's colour from the first step;
+    experiments/grounding/).
     """
 
     def __init__(

@@ -186,8 +186,8 @@ class EgoAlignedVLM(nn.Module):
         return tokens.reshape(batch, views * tokens.shape[1], -1)
 
     def forward(self, batch: dict, with_logits: bool = False, answers: list[str] | None = None) -> VLMOutput:
-        """VLM output for a batch (DESIGN §3 layout plus ``instruction`` strings); with ``answers`` the prompt ends
-        in the answer and the output carries ``labels`` for the language-modelling loss."""
+        """VLM output for a batch (the layout of docs/geometry.md, with ``instruction`` strings); with ``answers`` the
+        prompt ends in the answer and the output carries ``labels`` for the language-modelling loss."""
         device = batch["depth"].device
         tokens = {k: v.to(device) for k, v in self.tokenize(batch["instruction"], answers).items()}
         embeddings = self.model.get_input_embeddings()(tokens["input_ids"])
