@@ -18,9 +18,10 @@ $(STAMP): pyproject.toml
 	@rm -f $(VENV)/.installed-*
 	@touch $@
 
-# pytest exits 5 when it collected no test; that is not a failure of the suite.
+# pytest exits 5 when it collected no test; that is not a failure of the suite. The 20 slowest tests are listed at
+# the end, so that they stay visible.
 test: setup
-	$(PY) -m pytest $(PYTEST_ARGS) || [ $$? -eq 5 ]
+	$(PY) -m pytest --durations=20 $(PYTEST_ARGS) || [ $$? -eq 5 ]
 
 lint: setup
 	$(VENV)/bin/ruff check src tests experiments

@@ -27,14 +27,33 @@ def _options(tmp_path: Path) -> list[str]:
     ]
 
 
-def _kill_after_first_checkpoint(command: list[str], checkpoint: Path, timeout_s: float = 300.0) -> int:
-    """Start the run, SIGKILL it as soon as ``checkpoint`` exists; return the global step that checkpoint holds."""
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + timeout_s
+#: A run that writes nothing (no log output, no file in its folder) for this long is stuck; a slow one is not.
+STALL_S = 300.0
+
+
+def _activity(log: Path, run: Path) -> tuple[int, int, float]:
+    """What a live run changes as it progresses: its log's size, its folder's file count and newest mtime."""
+    files = [f for f in run.rglob("*") if f.is_file()] if run.is_dir() else []
+    return log.stat().st_size, len(files), max((f.stat().st_mtime for f in files), default=0.0)
+
+
+def _kill_after_first_checkpoint(command: list[str], run: Path, stage: str, log: Path) -> int:
+    """Start the run, SIGKILL it as soon as ``run/<stage>/checkpoints/last.ckpt`` exists; return the global step
+    that checkpoint holds. Waits as long as the run is alive and writing (its progress bar, its files), however
+    slow the machine; fails when it ends first or stalls for ``STALL_S``."""
+    checkpoint = run / stage / "checkpoints" / "last.ckpt"
+    with open(log, "ab") as handle:
+        process = subprocess.Popen(command, stdout=handle, stderr=subprocess.STDOUT)
+    seen, changed = _activity(log, run), time.monotonic()
     while not checkpoint.is_file():
-        assert process.poll() is None, f"the run ended before {checkpoint} appeared: {process.stderr.read()[-2000:]}"
-        assert time.monotonic() < deadline, "no checkpoint in time"
-        time.sleep(0.02)
+        assert process.poll() is None, f"the run ended before {checkpoint} appeared: {log.read_text()[-2000:]}"
+        now = _activity(log, run)
+        if now != seen:
+            seen, changed = now, time.monotonic()
+        if time.monotonic() - changed > STALL_S:
+            process.kill()
+            raise AssertionError(f"the run wrote nothing for {STALL_S:.0f} s: {log.read_text()[-2000:]}")
+        time.sleep(0.05)
     process.kill()
     process.wait(timeout=60)
     return int(torch.load(checkpoint, weights_only=True, map_location="cpu")["global_step"])
@@ -47,9 +66,10 @@ def test_sigkill_in_both_stages_then_resume_gives_the_uninterrupted_metrics(tmp_
 
     run = tmp_path / "killed"
     command = [sys.executable, "-m", "beacon.train", *options, f"hydra.run.dir={run}", "ckpt_path=last"]
-    stage1_step = _kill_after_first_checkpoint(command, run / "stage1" / "checkpoints" / "last.ckpt")
+    log = tmp_path / "killed.log"
+    stage1_step = _kill_after_first_checkpoint(command, run, "stage1", log)
     assert 0 < stage1_step < 40 and stage1_step % 8 != 0, f"stage 1 killed at step {stage1_step}: not mid-epoch"
-    stage2_step = _kill_after_first_checkpoint(command, run / "stage2" / "checkpoints" / "last.ckpt")
+    stage2_step = _kill_after_first_checkpoint(command, run, "stage2", log)
     assert 0 < stage2_step < 20
     assert not (run / "metrics.json").exists()
     resumed = beacon("train", *options, f"hydra.run.dir={run}", "ckpt_path=last")
