@@ -6,18 +6,19 @@ import subprocess
 import sys
 
 from beacon import doctor
+from beacon.config import compose
 from beacon.geometry.scatter import torch_scatter_available
 
 
 def test_report_covers_versions_backend_accelerator_flags_and_paths() -> None:
-    rows = doctor.report()
+    rows = doctor.report(compose(["paths.data_dir=/nowhere/data"]))
     sections = {section for section, _, _ in rows}
     assert {"system", "package", "backend", "accelerator", "offline", "paths"} <= sections
     values = {(section, item): value for section, item, value in rows}
     assert values[("package", "torch")].startswith("2.")
     expected = "ok" if torch_scatter_available() else "not installed"
     assert values[("backend", "torch-scatter")].startswith(expected)
-    assert ("offline", "HF_HUB_OFFLINE") in values and ("paths", "data_dir") in values
+    assert ("offline", "HF_HUB_OFFLINE") in values and values[("paths", "data_dir")] == "/nowhere/data (missing)"
 
 
 def test_cli_runs() -> None:

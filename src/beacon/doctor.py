@@ -1,7 +1,8 @@
-"""``python -m beacon.doctor``: the first thing to run when something is off.
+"""``python -m beacon.doctor [paths.*=...]``: the first thing to run when something is off.
 
 Prints Python and package versions, whether the torch-scatter extension imports and agrees with the native
-backend, the accelerators torch sees, the offline flags, and the data and weights paths of the config.
+backend, the accelerators torch sees, the offline flags, and the data and weights paths of the config (a Hydra app
+of ``paths``, conf/doctor.yaml; it writes no file).
 """
 
 from __future__ import annotations
@@ -13,6 +14,9 @@ import sys
 from pathlib import Path
 
 import torch
+from omegaconf import DictConfig
+
+from beacon.config import command
 
 PACKAGES = (
     "beacon-nav",
@@ -72,30 +76,28 @@ def accelerators() -> list[str]:
     return found or ["none (CPU only)"]
 
 
-def config_paths() -> dict[str, str]:
-    from beacon.config import compose
-
-    cfg = compose()
+def config_paths(cfg: DictConfig) -> dict[str, str]:
     return {key: str(Path(str(cfg.paths[key])).resolve()) for key in ("data_dir", "runs_dir", "weights_dir")}
 
 
-def report() -> list[tuple[str, str, str]]:
-    """Rows (section, item, value) of the doctor's report."""
+def report(cfg: DictConfig) -> list[tuple[str, str, str]]:
+    """Rows (section, item, value) of the doctor's report; the paths are those of ``cfg``."""
     rows = [("system", "python", sys.version.split()[0]), ("system", "platform", platform.platform())]
     rows += [("package", name, version) for name, version in package_versions().items()]
     rows.append(("backend", "torch-scatter", scatter_check()))
     rows.append(("backend", "torch threads", str(torch.get_num_threads())))
     rows += [("accelerator", "device", name) for name in accelerators()]
     rows += [("offline", flag, os.environ.get(flag, "(unset)")) for flag in OFFLINE_FLAGS]
-    for key, path in config_paths().items():
+    for key, path in config_paths(cfg).items():
         rows.append(("paths", key, f"{path} ({'exists' if Path(path).exists() else 'missing'})"))
     return rows
 
 
-def main() -> None:
+@command("doctor")
+def main(cfg: DictConfig) -> None:
     from beacon.terminal import print_table
 
-    print_table("beacon doctor", ("section", "item", "value"), report())
+    print_table("beacon doctor", ("section", "item", "value"), report(cfg))
 
 
 if __name__ == "__main__":

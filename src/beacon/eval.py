@@ -1,17 +1,24 @@
 """``python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]``: evaluate a Stage-2 checkpoint;
-``python -m beacon.eval baseline=NAME`` scores a baseline (:mod:`beacon.baselines.scoring`) the same way.
+``python -m beacon.eval baseline=NAME`` scores a baseline (:mod:`beacon.baselines.scoring`, conf/baseline/) the same
+way.
 
 The model is rebuilt from the config saved in the checkpoint (:mod:`beacon.lit.checkpoint`: nothing in it is
-unpickled as code). The dataset's grid must match the checkpoint's. Writes the same files as the end of training
-(``metrics.json``, ``eval/``) into ``out`` (default: ``eval_<split>/`` beside the checkpoint's run folder);
-evaluating twice gives identical metrics.
+unpickled as code) and evaluated on the data its run was trained on (``data.root`` of the run's ``config.yaml``),
+unless ``data=NAME`` or ``data.root=DIR`` is given; the dataset's grid must match the checkpoint's. Writes the same
+files as the end of training (``metrics.json``, ``eval/``) into ``out``, else ``hydra.run.dir`` when given, else
+``eval_<split>/`` in the checkpoint's run folder (a baseline: ``<paths.runs_dir>/baselines/<name>/``); in a ``-m``
+sweep (``-m ckpt=A,B``) each job writes its sweep folder ``multirun/<date>/<time>/<job>/``. Evaluating twice gives
+identical metrics. A Hydra app of ``paths``, ``data`` and ``baseline`` (conf/eval.yaml).
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
+from omegaconf import DictConfig
+
+from beacon.cli import checkpoint_data_root, output_dir
+from beacon.config import command
 from beacon.data.store import SplitDataset, open_split
 from beacon.lit.checkpoint import stage2_and_split
 from beacon.lit.stages import Stage2Module
@@ -31,60 +38,57 @@ def model_and_split(checkpoint: Path, root, split: str, program: str) -> tuple[S
 
 USAGE = (
     "usage: python -m beacon.eval ckpt=PATH [split=val] [out=DIR] [data.root=DIR]\n"
-    "       python -m beacon.eval baseline=NAME [baseline.path=FILE] [baseline.seed=0] [split=val] [out=DIR]"
+    "       python -m beacon.eval baseline=NAME [baseline.path=FILE] [baseline.seed=0] [split=val] [out=DIR]\n"
+    "(--help lists the options and the baselines)"
 )
 
 
-def evaluate_baseline(cfg, options: dict[str, str]) -> None:
+def evaluate_baseline(cfg: DictConfig) -> None:
     """``baseline=NAME``: score a reference predictor or a JSONL of external predictions like any model."""
-    from beacon.baselines.scoring import NAMES, predictions
+    from beacon.baselines.scoring import predictions
     from beacon.geometry import BEVGrid
     from beacon.metrics.evaluation import points_result, write_evaluation
 
-    name = options["baseline"]
-    if name not in NAMES:
-        raise SystemExit(f"beacon.eval: unknown baseline {name!r}; available: {', '.join(NAMES)}")
-    dataset = open_split(cfg.data.root, options["split"])
+    name = cfg.baseline.name
+    settings = {key: value for key, value in cfg.baseline.items() if key != "name"}  # what this baseline takes
+    dataset = open_split(cfg.data.root, cfg.split)
     grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
     samples = [dataset[i] for i in range(len(dataset))]
     train = open_split(cfg.data.root, "train").records() if name == "straight_ahead" else []
-    settings = {"path": options["baseline.path"], "seed": options["baseline.seed"]}
     try:
         pred, extra = predictions(name, samples, grid, train, settings)
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"beacon.eval: {error}") from None
-    out = Path(options["out"]) if options["out"] else Path(str(cfg.paths.runs_dir)) / "baselines" / name
+    out = output_dir(cfg.out, Path(str(cfg.paths.runs_dir)) / "baselines" / name)
     info = {
         **provenance({"baseline": name, **settings}, Path(str(cfg.data.root))),
         "baseline": name,
-        "baseline_seed": int(settings["seed"]),
+        "baseline_seed": int(settings.get("seed", 0)),
     }
     result = points_result(samples, pred)
     metrics = write_evaluation(result, dataset, out, info, extra=extra)
     draw_cases(dataset, result, out / "eval" / "viz")
-    print(f"baseline {name} on {options['split']} — {out}\n{table(metrics)}")
+    print(f"baseline {name} on {cfg.split} — {out}\n{table(metrics)}")
     for key in ("missing", "unparsable", "unreadable_lines", "unknown_sample_ids", "no_valid_floor_point"):
         if extra["baseline"].get(key):
             print(f"{key}: {extra['baseline'][key]}")
 
 
-def main(argv: list[str] | None = None) -> None:
-    from beacon.cli import parse
-
-    defaults = {"ckpt": "", "split": "val", "out": "", "baseline": "", "baseline.path": "", "baseline.seed": "0"}
-    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), defaults)
-    if options["baseline"]:
-        evaluate_baseline(cfg, options)
+@command("eval")
+def main(cfg: DictConfig) -> None:
+    if cfg.get("baseline"):
+        evaluate_baseline(cfg)
         return
-    if not options["ckpt"]:
+    if not cfg.ckpt:
         raise SystemExit(USAGE)
-    checkpoint = Path(options["ckpt"])
-    module, dataset = model_and_split(checkpoint, cfg.data.root, options["split"], "beacon.eval")
-    out = Path(options["out"]) if options["out"] else checkpoint.resolve().parents[2] / f"eval_{options['split']}"
-    info = provenance(module.hparams["model_config"], Path(str(cfg.data.root)), checkpoint)
+    checkpoint = Path(cfg.ckpt)
+    root = checkpoint_data_root(cfg, checkpoint, "beacon.eval")
+    module, dataset = model_and_split(checkpoint, root, cfg.split, "beacon.eval")
+    out = output_dir(cfg.out, checkpoint.resolve().parents[2] / f"eval_{cfg.split}")
+    info = provenance(module.hparams["model_config"], root, checkpoint)
     metrics, result = evaluate(module.model, dataset, out, info)
     draw_cases(dataset, result, out / "eval" / "viz", model_heatmap(module.model))
-    print(f"{checkpoint} on {options['split']} — {out}\n{table(metrics)}")
+    print(f"{checkpoint} on {cfg.split} of {root} — {out}\n{table(metrics)}")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""``python -m beacon.inspect [overrides] [json=true]``: what exactly the composed model is.
+"""``python -m beacon.inspect [overrides] [json=true]``: what exactly the composed model is (a Hydra app of the root
+config, conf/inspect.yaml; it writes no file).
 
 For each component kind: the chosen name, its class, trainable and frozen parameter counts (an "off" component
 appears under its own name with zero parameters); the output type (heatmap or point) and the training stages.
@@ -8,11 +9,12 @@ Answers "what does this override change?" — compare two invocations.
 from __future__ import annotations
 
 import json
-import sys
 from typing import Any
 
+from omegaconf import DictConfig
 from torch import nn
 
+from beacon.config import command
 from beacon.geometry import BEVGrid
 from beacon.models.composed import KINDS, build_model, component_names
 
@@ -46,12 +48,10 @@ def describe(cfg) -> dict[str, Any]:
     return {"components": components, "output": model.head.output, "stages": list(cfg.stages)}
 
 
-def main(argv: list[str] | None = None) -> None:
-    from beacon.cli import parse
-
-    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), {"json": "false"})
+@command("inspect")
+def main(cfg: DictConfig) -> None:
     report = describe(cfg)
-    if options["json"].lower() in ("true", "1", "yes"):
+    if cfg.json:
         print(json.dumps(report, indent=2))
         return
     from beacon.terminal import print_table

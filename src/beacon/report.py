@@ -4,7 +4,7 @@ Every job folder under ``dir`` with a ``metrics.json`` and a ``config.yaml`` is 
 ablation name, or the experiment name for ``ablation_name: none``. Each metric is the mean over seeds with a 95%
 confidence interval from Student's t (none with a single seed), and the paper's number beside it where the paper
 reports one. Writes ``results.md``, ``results.csv``, ``results.tex`` and ``results.json`` (keyed by row name) into
-``out`` (default: ``dir``).
+``out``, else ``hydra.run.dir`` when given, else ``dir``. A Hydra app (conf/report.yaml, :func:`beacon.config.command`).
 """
 
 from __future__ import annotations
@@ -12,16 +12,18 @@ from __future__ import annotations
 import csv
 import json
 import math
-import sys
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
+from omegaconf import DictConfig
 from scipy import stats
 
 from beacon import findings
+from beacon.cli import output_dir
+from beacon.config import command
 
 SUBSETS = ("val", "val_occluded")
 COLUMNS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
@@ -318,11 +320,11 @@ def report(sweep_dir: str | Path, out_dir: str | Path | None = None) -> dict[str
     return results
 
 
-def main(argv: list[str] | None = None) -> None:
-    options = dict(a.partition("=")[::2] for a in (sys.argv[1:] if argv is None else argv))
-    if "dir" not in options:
+@command("report")
+def main(cfg: DictConfig) -> None:
+    if not cfg.dir:
         raise SystemExit("usage: python -m beacon.report dir=SWEEP_DIR [out=DIR]")
-    print(markdown(report(options["dir"], options.get("out"))))
+    print(markdown(report(cfg.dir, output_dir(cfg.out, cfg.dir))))
 
 
 if __name__ == "__main__":

@@ -126,7 +126,8 @@ def test_reference_baselines_from_the_command_line(tiny_dataset, tmp_path) -> No
         text=True,
         timeout=300,
     )
-    assert unknown.returncode != 0 and "available: straight_ahead" in unknown.stderr
+    assert unknown.returncode != 0 and "Available options in 'baseline'" in unknown.stderr
+    assert "\tstraight_ahead\n" in unknown.stderr
 
 
 def test_modes_list_the_views_a_predictor_sees(val) -> None:

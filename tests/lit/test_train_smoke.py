@@ -56,12 +56,14 @@ def test_resume_and_eval_give_the_same_metrics(tmp_path) -> None:
     assert "stage1: resuming" in resumed.stdout and "stage2: resuming" in resumed.stdout
     again = json.loads((run_dir / "metrics.json").read_text())
     assert again["val"] == metrics["val"] and again["val_occluded"] == metrics["val_occluded"]
-    # beacon.eval rebuilds the model from the checkpoint's own config; twice gives identical metrics.
+    # beacon.eval rebuilds the model from the checkpoint's own config and evaluates it on the run's data (not the
+    # default data root, and not repeated on the command line); twice, into out= and into hydra.run.dir=, gives
+    # identical metrics.
     checkpoint = run_dir / "stage2" / "checkpoints" / "last.ckpt"
     outputs = []
-    for k in range(2):
+    for k, where in enumerate(("out", "hydra.run.dir")):
         out = tmp_path / f"eval{k}"
-        beacon("eval", f"ckpt={checkpoint}", f"out={out}", f"data.root={tmp_path / 'data' / 'smoke'}")
+        beacon("eval", f"ckpt={checkpoint}", f"{where}={out}")
         outputs.append(json.loads((out / "metrics.json").read_text()))
     assert outputs[0]["val"] == outputs[1]["val"] == metrics["val"]
 

@@ -7,17 +7,22 @@ RoboRefer's formats (both ask for normalised ``[(x1, y1), ...]`` tuples). Run th
 answers as ``{"sample_id", "view", "answer"}`` (``view`` is the line's single view in ``oracle_view`` mode; in
 ``all_views`` mode the prompt asks the model to start its answer with the image index, ``"2: [(0.4, 0.6)]"``, and
 ``view`` may be left out), then score them with ``python -m beacon.eval baseline=jsonl baseline.path=FILE``.
+
+``out`` is, unless given, ``hydra.run.dir`` when that is given, else ``<paths.runs_dir>/prompts/<split>-<mode>/`` (a
+Hydra app of ``paths`` and ``data``, conf/baselines.export_prompts.yaml).
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
+from omegaconf import DictConfig
 from rich.progress import track
 
 from beacon.baselines.image_space import MODES, visible_views
+from beacon.cli import output_dir
+from beacon.config import command
 from beacon.geometry import VIEW_NAMES
 
 POINT_FORMAT = (
@@ -67,15 +72,13 @@ def export_prompts(dataset, out: str | Path, mode: str = "oracle_view", limit: i
     return path
 
 
-def main(argv: list[str] | None = None) -> None:
-    from beacon.cli import parse
+@command("baselines.export_prompts")
+def main(cfg: DictConfig) -> None:
     from beacon.data import open_split
 
-    defaults = {"split": "val", "mode": "oracle_view", "out": "", "n": "0"}
-    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), defaults)
-    out = Path(options["out"] or Path(str(cfg.paths.runs_dir)) / "prompts" / f"{options['split']}-{options['mode']}")
+    out = output_dir(cfg.out, Path(str(cfg.paths.runs_dir)) / "prompts" / f"{cfg.split}-{cfg.mode}")
     try:
-        path = export_prompts(open_split(cfg.data.root, options["split"]), out, options["mode"], int(options["n"]))
+        path = export_prompts(open_split(cfg.data.root, cfg.split), out, cfg.mode, int(cfg.n))
     except ValueError as error:
         raise SystemExit(f"beacon.baselines.export_prompts: {error}") from None
     print(f"wrote {path} and {out / 'images'}")

@@ -1,4 +1,5 @@
-"""``python -m beacon.data.build [overrides]``: build the dataset of the ``data`` config into ``data.root``.
+"""``python -m beacon.data.build [data=NAME] [data.*=...]``: build the dataset of the ``data`` config into ``data.root``
+(a Hydra app of ``paths`` and ``data``, conf/data.build.yaml; it writes nothing else).
 
     python -m beacon.data.build                                    # the default (≈ 12000 train / 1200 val)
     python -m beacon.data.build data.root=/tmp/tiny data.train_size=72 data.val_size=24
@@ -26,6 +27,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from beacon.config import command
 from beacon.data.store import MANIFEST, SCHEMA_VERSION, encode_item, sha256_file
 
 GENERATOR_VERSION = "procedural-6"  # bump whenever generated content changes for the same config
@@ -259,10 +261,8 @@ def build(data: DictConfig) -> dict[str, Any]:
     return manifest
 
 
-def main(argv: list[str] | None = None) -> None:
-    from beacon.config import compose
-
-    cfg = compose(list(sys.argv[1:] if argv is None else argv))
+@command("data.build")
+def main(cfg: DictConfig) -> None:
     build(cfg.data)
 
 

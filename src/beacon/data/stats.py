@@ -1,18 +1,22 @@
 """``python -m beacon.data.stats data.root=DIR [figure=PATH]``: what a built dataset contains, as tables and a figure.
 
 Counts, occluded share, target-distance quantiles (all and occluded), instruction families, relations and
-templates, occlusion causes, pedestrians, and what the filters dropped — computed from the manifest alone.
+templates, occlusion causes, pedestrians, and what the filters dropped — computed from the manifest alone. The figure
+goes to ``figure``, else to ``stats.png`` in ``hydra.run.dir`` when given, else in ``data.root`` (a Hydra app of
+``paths`` and ``data``, conf/data.stats.yaml).
 """
 
 from __future__ import annotations
 
-import sys
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from omegaconf import DictConfig
 
+from beacon.cli import output_dir
+from beacon.config import command
 from beacon.data.store import read_manifest
 
 QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
@@ -128,14 +132,12 @@ def figure(root: str | Path, path: str | Path) -> Path:
     return path
 
 
-def main(argv: list[str] | None = None) -> None:
-    from beacon.cli import parse
-
-    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), {"figure": ""})
+@command("data.stats")
+def main(cfg: DictConfig) -> None:
     root = Path(str(cfg.data.root))
     stats = statistics(root)
     print(tables(stats))
-    written = figure(root, options["figure"] or root / "stats.png")
+    written = figure(root, cfg.figure or output_dir(None, root) / "stats.png")
     print(f"\nfigure: {written}")
 
 

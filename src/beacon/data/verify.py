@@ -1,13 +1,16 @@
 """``python -m beacon.data.verify data.root=DIR``: check every file of a built dataset against its manifest.
 
-Exits 0 when everything matches; otherwise prints each missing or corrupted file and exits 1.
+Exits 0 when everything matches; otherwise prints each missing or corrupted file and exits 1. A Hydra app of
+``paths`` and ``data`` (conf/data.verify.yaml); it writes no file.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
+from omegaconf import DictConfig
+
+from beacon.config import command
 from beacon.data.store import DatasetError, read_manifest, sha256_file
 
 
@@ -34,10 +37,9 @@ def verify(root: str | Path) -> list[str]:
     return problems
 
 
-def main(argv: list[str] | None = None) -> None:
-    from beacon.config import compose
-
-    root = compose(list(sys.argv[1:] if argv is None else argv)).data.root
+@command("data.verify")
+def main(cfg: DictConfig) -> None:
+    root = cfg.data.root
     problems = verify(root)
     if problems:
         print(f"{root}: {len(problems)} problem(s)")

@@ -6,17 +6,23 @@ drawn, a third from the best end, a third around the median and a third from the
 four views with the predicted and target points projected where visible, and the BEV heatmap thresholded at 0.40
 over the traversable map with the geodesic target region in green (:func:`beacon.viz.heatmap_figure.render_prediction`).
 ``out/index.md`` lists them with their instruction, error and whether the target is occluded.
+
+The checkpoint is drawn on the data its run was trained on unless ``data=NAME`` or ``data.root=DIR`` is given (as
+``beacon.eval``); ``out`` is, unless given, ``hydra.run.dir`` when that is given, else ``predictions/`` in the
+checkpoint's run folder. A Hydra app of ``paths`` and ``data`` (conf/viz.predictions.yaml).
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import torch
+from omegaconf import DictConfig
 from torch.utils.data import Subset
 
+from beacon.cli import checkpoint_data_root, output_dir
+from beacon.config import command
 from beacon.lit.checkpoint import stage2_and_split
 from beacon.metrics.evaluation import predict
 from beacon.safe_load import UnsafeCheckpointError
@@ -67,23 +73,20 @@ def render_predictions(model, dataset, out: str | Path, n: int = 16) -> Path:
     return index_path
 
 
-def main(argv: list[str] | None = None) -> None:
-    from beacon.cli import parse
-
-    defaults = {"ckpt": "", "n": "16", "split": "val", "limit": "0", "out": ""}
-    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), defaults)
-    if not options["ckpt"]:
+@command("viz.predictions")
+def main(cfg: DictConfig) -> None:
+    if not cfg.ckpt:
         raise SystemExit("usage: python -m beacon.viz.predictions ckpt=PATH [n=16] [split=val] [limit=0] [out=DIR]")
-    checkpoint = Path(options["ckpt"])
+    checkpoint = Path(cfg.ckpt)
+    root = checkpoint_data_root(cfg, checkpoint, "beacon.viz.predictions")
     try:
-        module, dataset = stage2_and_split(checkpoint, cfg.data.root, options["split"])
+        module, dataset = stage2_and_split(checkpoint, root, cfg.split)
     except (UnsafeCheckpointError, FileNotFoundError, ValueError) as error:
         raise SystemExit(f"beacon.viz.predictions: {error}") from None
-    limit = int(options["limit"])
-    if limit > 0:
-        dataset = _Limited(dataset, limit)
-    out = Path(options["out"]) if options["out"] else checkpoint.resolve().parents[2] / "predictions"
-    print(f"wrote {render_predictions(module.model, dataset, out, int(options['n']))}")
+    if int(cfg.limit) > 0:
+        dataset = _Limited(dataset, int(cfg.limit))
+    out = output_dir(cfg.out, checkpoint.resolve().parents[2] / "predictions")
+    print(f"wrote {render_predictions(module.model, dataset, out, int(cfg.n))}")
 
 
 class _Limited(Subset):

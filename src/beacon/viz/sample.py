@@ -1,4 +1,7 @@
-"""``python -m beacon.viz.sample data.root=DIR index=K [split=val] [out=PATH]``: one sample as a picture.
+"""``python -m beacon.viz.sample data.root=DIR index=K [split=train] [out=PATH]``: one sample as a picture.
+
+Written to ``out``, else ``<split>-<index>.png`` in ``hydra.run.dir`` when given, else in ``<data.root>/viz/`` (a
+Hydra app of ``paths`` and ``data``, conf/viz.sample.yaml).
 
 Top: the four views with the target marked where it projects (it may be hidden behind what the view shows).
 Bottom: the BEV oracle traversable map with the geodesic region supervision (green), the target (red star),
@@ -7,9 +10,12 @@ the counterfactual target (magenta), the agent (blue, facing up) and the pedestr
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
+from omegaconf import DictConfig
+
+from beacon.cli import output_dir
+from beacon.config import command
 from beacon.data.store import open_split
 from beacon.geometry import BEVGrid
 
@@ -52,14 +58,10 @@ def render_sample(sample: dict, path: str | Path) -> Path:
     return path
 
 
-def main(argv: list[str] | None = None) -> None:
-    from beacon.cli import parse
-
-    cfg, options = parse(list(sys.argv[1:] if argv is None else argv), {"index": "0", "split": "train", "out": ""})
-    dataset = open_split(cfg.data.root, options["split"])
-    index = int(options["index"])
-    sample = dataset[index]
-    out = options["out"] or Path(str(cfg.data.root)) / "viz" / f"{options['split']}-{index}.png"
+@command("viz.sample")
+def main(cfg: DictConfig) -> None:
+    sample = open_split(cfg.data.root, cfg.split)[int(cfg.index)]
+    out = cfg.out or output_dir(None, Path(str(cfg.data.root)) / "viz") / f"{cfg.split}-{cfg.index}.png"
     print(f"wrote {render_sample(sample, out)}")
 
 
