@@ -48,6 +48,8 @@ def test_a_wheel_install_trains_the_smoke_experiment_from_another_directory(tmp_
     module_file, config_dir = (Path(line) for line in imported.stdout.split())
     assert module_file == target / "beacon" / "__init__.py" and config_dir == target / "beacon" / "conf"
     assert not (config_dir / "config.yaml").is_symlink() and (config_dir / "experiment" / "smoke.yaml").is_file()
+    catalogue = _run(sys.executable, "-m", "beacon.registry", cwd=elsewhere, env=env).stdout
+    assert "registered components" in catalogue and "(missing)" not in catalogue  # every config file found
     smoke(tmp_path, cwd=elsewhere, env=env)
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["val"]["count"] == 12  # conf/experiment/smoke.yaml's val_size

@@ -169,7 +169,9 @@ def load_all(packages: tuple[str, ...] = COMPONENT_PACKAGES) -> None:
 
 def catalogue_rows(repo_root: Path | None = None) -> list[dict[str, Any]]:
     """One row per component: kind, name, class import path, source file, config file (and whether it exists)."""
-    root = repo_root or Path(__file__).resolve().parents[2]
+    from beacon.config import CONFIG_DIR
+
+    root = repo_root or CONFIG_DIR.parent  # the folder holding conf/: the repository, or the installed package
     return [
         {
             "kind": e.kind,
