@@ -52,6 +52,7 @@ def test_hydras_flags_show_a_commands_options_and_their_defaults() -> None:
 def test_eval_writes_where_hydra_is_told_and_hydra_writes_nothing_itself(tiny_dataset, tmp_path) -> None:
     here, run, sweep = tmp_path / "here", tmp_path / "run", tmp_path / "sweep"
     here.mkdir()
+    beacon("data.verify", f"data.root={tiny_dataset}", cwd=here)  # a command that writes nothing
     beacon("eval", "baseline=straight_ahead", f"data.root={tiny_dataset}", f"hydra.run.dir={run}", cwd=here)
     assert sorted(p.name for p in run.iterdir()) == ["eval", "metrics.json"]  # no .hydra/, no log file
     assert not list(here.iterdir()), "nothing in the current directory: no outputs/, no runs/"
