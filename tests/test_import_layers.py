@@ -13,7 +13,15 @@ SOURCE = Path(__file__).resolve().parents[1] / "src"
 
 #: Bottom to top. A module belongs to the layer of its longest listed prefix.
 LAYERS: list[tuple[str, ...]] = [
-    ("beacon.terminal", "beacon.config", "beacon.safe_load", "beacon.distributed", "beacon.registry"),
+    (
+        "beacon.terminal",
+        "beacon.config",
+        "beacon.safe_load",
+        "beacon.distributed",
+        "beacon.registry",
+        "beacon.provenance",
+        "beacon.zoo",
+    ),
     ("beacon.geometry",),
     ("beacon.sim",),
     ("beacon.data",),
@@ -21,10 +29,12 @@ LAYERS: list[tuple[str, ...]] = [
     ("beacon.metrics",),
     ("beacon.viz",),
     ("beacon.lit",),
+    ("beacon.foundation",),
     ("beacon.baselines",),
     ("beacon", "beacon.predictor", "beacon.findings", "beacon.cli"),
     COMMANDS := (
         "beacon.train",
+        "beacon.pretrain",
         "beacon.eval",
         "beacon.export",
         "beacon.report",

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +28,7 @@ from beacon.geometry import BEVGrid
 from beacon.metrics.chance import chance_levels, median_train_distance
 from beacon.metrics.located import located_share, located_xy
 from beacon.metrics.navigation import PROTOCOL_VERSION, per_sample, summarise
+from beacon.provenance import git_commit
 
 TABLE_KEYS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
 
@@ -40,18 +40,9 @@ def _sha(path: Path | None) -> str | None:
 
 
 def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = None) -> dict[str, Any]:
-    try:
-        commit = (
-            subprocess.run(
-                ["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, cwd=Path(__file__).parent
-            ).stdout.strip()
-            or None
-        )
-    except (OSError, subprocess.SubprocessError):
-        commit = None
     config_hash = hashlib.sha256(json.dumps(model_config, sort_keys=True, default=str).encode()).hexdigest()[:16]
     return {
-        "git_commit": commit,
+        "git_commit": git_commit(),
         "config_hash": config_hash,
         "checkpoint_hash": _sha(checkpoint),
         "data_manifest_hash": manifest_fingerprint(data_root),

@@ -74,6 +74,7 @@ class Scene:
     instance_classes: dict[int, str] = field(default_factory=dict)
     instance_categories: dict[int, str] = field(default_factory=dict)
     floor_colours: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    instance_colours: dict[int, str] = field(default_factory=dict)  # furniture instance id -> its colour name
 
     @property
     def rooms(self) -> list[Room]:
@@ -238,6 +239,7 @@ def _static_primitives(
     rng: np.random.Generator,
     instance_classes: dict[int, str],
     instance_categories: dict[int, str],
+    instance_colours: dict[int, str],
 ) -> Primitives:
     box_min, box_max, box_colour, box_pattern, box_instance = [], [], [], [], []
     cyl_center, cyl_radius, cyl_z, cyl_colour, cyl_pattern, cyl_instance = [], [], [], [], [], []
@@ -255,6 +257,7 @@ def _static_primitives(
         instance = base + obj.index
         instance_classes[instance] = "furniture"
         instance_categories[instance] = obj.category
+        instance_colours[instance] = obj.colour
         colour = np.array(COLOURS[obj.colour])
         pattern = 1 + obj.index % 3
         if CATEGORY_BY_NAME[obj.category].shape == "cylinder":
@@ -293,9 +296,12 @@ def generate_scene(seed: int, num_pedestrians: tuple[int, int] = (1, 4), timeste
     objects = _place_furniture(layout, rng)
     instance_classes: dict[int, str] = {}
     instance_categories: dict[int, str] = {}
-    static = _static_primitives(layout, objects, rng, instance_classes, instance_categories)
+    instance_colours: dict[int, str] = {}
+    static = _static_primitives(layout, objects, rng, instance_classes, instance_categories, instance_colours)
     floor_colours = rng.uniform(0.35, 0.75, (len(layout.rooms), 3)) * np.array([1.0, 0.85, 0.7])
-    scene = Scene(seed, layout, objects, [], static, instance_classes, instance_categories, floor_colours)
+    scene = Scene(
+        seed, layout, objects, [], static, instance_classes, instance_categories, floor_colours, instance_colours
+    )
     count = int(rng.integers(num_pedestrians[0], num_pedestrians[1] + 1))
     scene.pedestrians = simulate_pedestrians(scene, count, timesteps, rng)
     for person in scene.pedestrians:

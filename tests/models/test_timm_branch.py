@@ -1,0 +1,63 @@
+"""image_branch=timm: a beacon.pretrain encoder file round-trips into the branch, a file of another architecture is
+refused, a frozen encoder stays frozen, and the lifted features have the contract's shape."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from safetensors.torch import save_file
+
+from beacon.models.image_branch.timm import DenseTimmEncoder, TimmImageBranch
+
+ARCH = "test_resnet.r160_in1k"  # timm's smallest ResNet: fast, same code path as resnet10t
+
+
+def _saved(tmp_path, out_indices=(1, 2)):
+    encoder = DenseTimmEncoder(ARCH, out_indices, channels=8)
+    with torch.no_grad():
+        for p in encoder.parameters():
+            p.normal_()
+    path = tmp_path / "model.safetensors"
+    save_file({k: v.contiguous() for k, v in encoder.state_dict().items()}, path, metadata=encoder.metadata())
+    return encoder, path
+
+
+def _branch(weights, out_indices=(1, 2), **kw):
+    return TimmImageBranch(1.6, 0.2, ARCH, weights=str(weights), out_indices=out_indices, encoder_channels=8, **kw)
+
+
+def test_a_saved_encoder_loads_exactly(tmp_path) -> None:
+    encoder, path = _saved(tmp_path)
+    branch = _branch(path)
+    for name, tensor in encoder.state_dict().items():
+        assert torch.equal(branch.encoder.state_dict()[name], tensor), name
+    assert encoder.stride == branch.encoder.stride == 4
+
+
+def test_a_file_of_another_architecture_is_refused(tmp_path) -> None:
+    _, path = _saved(tmp_path, out_indices=(1, 2))
+    with pytest.raises(ValueError, match="holds another encoder.*out_indices"):
+        _branch(path, out_indices=(1, 2, 3))
+    with pytest.raises(FileNotFoundError, match="never downloaded"):
+        _branch(tmp_path / "absent.safetensors")
+
+
+def test_frozen_encoder_gets_no_gradient_and_stays_in_eval(tmp_path) -> None:
+    _, path = _saved(tmp_path)
+    branch = _branch(path, out_channels=5)
+    branch.train()
+    assert not branch.encoder.training and branch.project.training
+    rgb, depth = torch.rand(1, 4, 3, 32, 32), torch.full((1, 4, 32, 32), 1.0)
+    from beacon.geometry import rig
+
+    intrinsics, cam_to_agent = rig(4, size=(32, 32))
+    out = branch(rgb, depth, intrinsics[None], cam_to_agent[None])
+    assert out.shape == (1, 5, 16, 16)
+    out.sum().backward()
+    assert all(p.grad is None for p in branch.encoder.parameters())
+    assert branch.project.weight.grad is not None and branch.project.weight.grad.abs().sum() > 0
+
+
+def test_no_weights_is_random_and_says_so() -> None:
+    with pytest.warns(UserWarning, match="RANDOMLY INITIALISED"):
+        TimmImageBranch(1.6, 0.2, ARCH, out_indices=(1, 2), encoder_channels=8)
