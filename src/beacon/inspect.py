@@ -19,8 +19,8 @@ from beacon.geometry import BEVGrid
 from beacon.models.composed import KINDS, build_model, component_names
 
 
-def _counts(module: nn.Module | None, exclude: tuple[nn.Module, ...] = ()) -> tuple[int, int]:
-    if module is None:
+def _counts(module: object | None, exclude: tuple[nn.Module, ...] = ()) -> tuple[int, int]:
+    if not isinstance(module, nn.Module):  # a kind this model does not build, or the (parameter-free) scatter backend
         return 0, 0
     skip = {id(p) for m in exclude if m is not None for p in m.parameters()}
     params = [p for p in module.parameters() if id(p) not in skip]
