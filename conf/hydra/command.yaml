@@ -14,3 +14,21 @@ job:
   chdir: false
 help:
   app_name: python -m beacon.${hydra.job.name}
+# Logging as without Hydra (warnings and errors, as bare messages on stderr), Hydra's own lines as Hydra prints them.
+hydra_logging:
+  formatters:
+    plain:
+      format: "%(message)s"
+  handlers:
+    plain:
+      class: logging.StreamHandler
+      formatter: plain
+      stream: ext://sys.stderr
+  root:
+    level: WARNING
+    handlers: [plain]
+  loggers:
+    hydra:
+      level: INFO
+      handlers: [console]
+      propagate: false
