@@ -48,10 +48,23 @@ def _spec(node: DictConfig) -> SetSpec:
     return SetSpec(**OmegaConf.to_container(node, resolve=True))
 
 
+def ship(encoder_dir: Path, name: str, zoo_dir: Path = zoo.ZOO_DIR) -> Path:
+    """Copy a run's ``encoder/`` folder into the zoo as ``name`` (replacing a previous one), its card renamed."""
+    target = zoo_dir / name
+    shutil.rmtree(target, ignore_errors=True)
+    shutil.copytree(encoder_dir, target)
+    card = {k: v for k, v in zoo.card(name, zoo_dir).items() if k != "files"}
+    zoo.write_card(target, {**card, "name": name, "shipped_from": str(encoder_dir.parent)})
+    print(f"shipped {target}")
+    return target
+
+
 def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any] | None:
     """Pretrain into ``run_dir``, probe, export the encoder (and ship it with ``cfg.ship``); None when done already."""
     if (run_dir / "metrics.json").is_file():
         print(f"{run_dir}: metrics.json exists, skipping (delete it to re-run)")
+        if cfg.ship:
+            ship(run_dir / "encoder", str(cfg.ship))
         return None
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
@@ -134,10 +147,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any] | None:
     metrics["card"] = {"files": card["files"]}
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
     if cfg.ship:
-        target = zoo.ZOO_DIR / str(cfg.ship)
-        shutil.rmtree(target, ignore_errors=True)
-        shutil.copytree(encoder_dir, target)
-        print(f"shipped {target}")
+        ship(encoder_dir, str(cfg.ship))
     print(f"pretrain {spec.name}: {trainer.global_step} steps in {seconds:.0f} s — {run_dir}")
     print(json.dumps(probe, indent=1))
     return metrics

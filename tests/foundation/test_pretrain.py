@@ -92,3 +92,13 @@ def test_sigkill_then_resume_gives_the_uninterrupted_encoder(pretrained, tmp_pat
     assert all(torch.equal(got[k], v) for k, v in expected.items())
     reference_curve = json.loads((tmp_path / "reference" / "metrics.json").read_text())["learning_curve"]
     assert json.loads((run / "metrics.json").read_text())["learning_curve"] == reference_curve
+
+
+def test_ship_copies_the_encoder_into_a_zoo_under_its_name(pretrained, tmp_path) -> None:
+    from beacon.pretrain import ship
+
+    target = ship(pretrained / "run" / "encoder", "tiny-test", zoo_dir=tmp_path)
+    assert zoo.card("tiny-test", tmp_path)["name"] == "tiny-test"
+    shipped = zoo.verified_file("tiny-test", "model.safetensors", tmp_path)
+    assert shipped == target / "model.safetensors"
+    assert zoo.sha256(shipped) == zoo.sha256(pretrained / "run" / "encoder" / "model.safetensors")
