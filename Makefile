@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: setup test lint format bench demo clean
+.PHONY: setup test lint format bench demo foundation clean
 
 setup: $(STAMP)
 
@@ -49,6 +49,11 @@ DEMO_DIR ?= runs/demo
 demo: setup
 	$(PY) -m beacon.train -m experiment=full,full_referent_rgb hydra.sweep.dir=$(DEMO_DIR)
 	$(PY) -m beacon.report dir=$(DEMO_DIR)
+
+# Stage 0: pretrain the tiny foundation's image encoder from scratch and ship it into src/beacon/zoo/ (docs/foundation.md;
+# about 30 minutes on 2 cores, rendering its sets included).
+foundation: setup
+	$(PY) -m beacon.pretrain ship=tiny-image-encoder
 
 clean:
 	rm -rf runs multirun outputs .pytest_cache

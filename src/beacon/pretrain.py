@@ -66,6 +66,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any] | None:
         if cfg.ship:
             ship(run_dir / "encoder", str(cfg.ship))
         return None
+    commit = git_commit()  # the source as this process found it, before anything ran
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     spec = cfg.pretrain
@@ -138,7 +139,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any] | None:
             "name": str(cfg.ship or spec.name),
             "description": "The tiny image encoder of the embedded world, pretrained by beacon's Stage 0 "
             "(docs/foundation.md); loaded by model/image_branch=timm.",
-            "built_by": {"command": "python -m beacon.pretrain " + " ".join(sys.argv[1:]), "commit": git_commit()},
+            "built_by": {"command": "python -m beacon.pretrain " + " ".join(sys.argv[1:]), "commit": commit},
             "architecture": module.encoder.metadata(),
             "data": metrics["sets"],
             "metrics": {"probe": probe, "learning_curve": curve.points, "steps": trainer.global_step},
