@@ -19,6 +19,7 @@ from torch import nn
 
 from beacon.geometry import BEVGrid
 from beacon.models.image_branch.lift import lift_to_bev
+from beacon.models.image_branch.pretrained import PretrainedImageBranch
 from beacon.registry import register
 from beacon.safe_load import load_checkpoint
 
@@ -39,7 +40,7 @@ def load_state_dict(path: str | Path) -> dict[str, torch.Tensor]:
 
 
 @register("image_branch", "dinov2_vits14")
-class DINOv2ImageBranch(nn.Module):
+class DINOv2ImageBranch(PretrainedImageBranch):
     """ImageNet-normalised views → DINOv2 patch tokens (h = H/14, w = W/14) → 1×1 conv to C → lifted.
 
     rgb (B, V, 3, H, W) in [0, 1] with H, W multiples of 14, depth (B, V, H, W), intrinsics (B, V, 3, 3),
@@ -68,7 +69,6 @@ class DINOv2ImageBranch(nn.Module):
         self.out_channels = out_channels
         self.z_range = (z_min, z_max)
         self.scatter_backend = scatter_backend
-        self.freeze = freeze
         self.backbone = timm.create_model(
             MODEL_NAME, pretrained=False, img_size=image_size, dynamic_img_size=True, num_classes=0
         )
@@ -81,18 +81,10 @@ class DINOv2ImageBranch(nn.Module):
         else:
             state = checkpoint_filter_fn(load_state_dict(weights_path), self.backbone)
             self.backbone.load_state_dict(state)
-        if freeze:
-            self.backbone.requires_grad_(False)
-            self.backbone.eval()
+        self.freeze_pretrained(freeze)
         self.project = nn.Conv2d(self.backbone.embed_dim, out_channels, 1)
         self.register_buffer("mean", torch.tensor(IMAGENET_DEFAULT_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGENET_DEFAULT_STD).view(1, 3, 1, 1), persistent=False)
-
-    def train(self, mode: bool = True) -> DINOv2ImageBranch:
-        super().train(mode)
-        if self.freeze:
-            self.backbone.eval()
-        return self
 
     def forward(
         self, rgb: torch.Tensor, depth: torch.Tensor, intrinsics: torch.Tensor, cam_to_agent: torch.Tensor
@@ -101,8 +93,7 @@ class DINOv2ImageBranch(nn.Module):
         if height % PATCH_SIZE or width % PATCH_SIZE:
             raise ValueError(f"image size {height}×{width} must be a multiple of the patch size {PATCH_SIZE}")
         images = (rgb.flatten(0, 1) - self.mean) / self.std
-        with torch.set_grad_enabled(torch.is_grad_enabled() and not self.freeze):
-            tokens = self.backbone.forward_features(images)  # (B·V, prefix + h·w, D)
+        tokens = self.run_pretrained(self.backbone.forward_features, images)  # (B·V, prefix + h·w, D)
         patches = tokens[:, self.backbone.num_prefix_tokens :]
         patch_map = patches.transpose(1, 2).reshape(patches.shape[0], -1, height // PATCH_SIZE, width // PATCH_SIZE)
         features = self.project(patch_map)

@@ -23,6 +23,7 @@ from torch import nn
 from beacon import zoo
 from beacon.geometry import BEVGrid
 from beacon.models.image_branch.lift import lift_to_bev
+from beacon.models.image_branch.pretrained import PretrainedImageBranch
 from beacon.registry import register
 
 
@@ -76,7 +77,7 @@ def load_encoder_weights(encoder: DenseTimmEncoder, weights: str) -> None:
 
 
 @register("image_branch", "timm")
-class TimmImageBranch(nn.Module):
+class TimmImageBranch(PretrainedImageBranch):
     """Views → :class:`DenseTimmEncoder` (frozen with ``freeze``) → 1×1 conv to ``out_channels`` → lifted to BEV.
 
     rgb (B, V, 3, H, W) in [0, 1] with H, W multiples of the encoder's stride, depth (B, V, H, W), intrinsics
@@ -84,6 +85,8 @@ class TimmImageBranch(nn.Module):
     without autograd and stays in eval mode whatever ``train()`` says; the projection is trained. Without
     ``weights`` the encoder is randomly initialised, with a warning.
     """
+
+    PRETRAINED = "encoder"
 
     def __init__(
         self,
@@ -106,7 +109,6 @@ class TimmImageBranch(nn.Module):
         self.out_channels = out_channels
         self.z_range = (z_min, z_max)
         self.scatter_backend = scatter_backend
-        self.freeze = freeze
         self.encoder = DenseTimmEncoder(model_name, tuple(out_indices), encoder_channels)
         if weights is None:
             warnings.warn(
@@ -114,16 +116,8 @@ class TimmImageBranch(nn.Module):
             )
         else:
             load_encoder_weights(self.encoder, weights)
-        if freeze:
-            self.encoder.requires_grad_(False)
-            self.encoder.eval()
+        self.freeze_pretrained(freeze)
         self.project = nn.Conv2d(encoder_channels, out_channels, 1)
-
-    def train(self, mode: bool = True) -> TimmImageBranch:
-        super().train(mode)
-        if self.freeze:
-            self.encoder.eval()
-        return self
 
     def forward(
         self, rgb: torch.Tensor, depth: torch.Tensor, intrinsics: torch.Tensor, cam_to_agent: torch.Tensor
@@ -132,7 +126,5 @@ class TimmImageBranch(nn.Module):
         stride = self.encoder.stride
         if height % stride or width % stride:
             raise ValueError(f"image size {height}×{width} must be a multiple of the encoder's stride {stride}")
-        with torch.set_grad_enabled(torch.is_grad_enabled() and not self.freeze):
-            features = self.encoder(rgb.flatten(0, 1))
-        features = self.project(features)
+        features = self.project(self.run_pretrained(self.encoder, rgb.flatten(0, 1)))
         return lift_to_bev(features, depth, intrinsics, cam_to_agent, self.grid, self.z_range, self.scatter_backend)
