@@ -54,7 +54,7 @@ def ship(encoder_dir: Path, name: str, zoo_dir: Path = zoo.ZOO_DIR) -> Path:
     shutil.rmtree(target, ignore_errors=True)
     shutil.copytree(encoder_dir, target)
     card = {k: v for k, v in zoo.card(name, zoo_dir).items() if k != "files"}
-    zoo.write_card(target, {**card, "name": name, "shipped_from": str(encoder_dir.parent)})
+    zoo.write_card(target, {**card, "name": name, "shipped_from_run": encoder_dir.parent.name})
     print(f"shipped {target}")
     return target
 

@@ -190,13 +190,13 @@ def test_full_tiny_model_trains_a_step_on_a_real_batch(real_batch, ablation: str
     assert xy.shape == (4, 2) and torch.isfinite(xy).all()
 
 
-def _assert_only_the_fusion_differs_from_full(experiment: str, fusion: str) -> None:
+def _assert_only_one_kind_differs_from_full(experiment: str, kind: str, name: str) -> None:
     full, other = _names(report("experiment=full")), _names(report(f"experiment={experiment}"))
-    assert {k for k in full if full[k] != other[k]} == {"fusion"} and other["fusion"] == fusion
+    assert {k for k in full if full[k] != other[k]} == {kind} and other[kind] == name
 
 
 def test_full_second_is_full_with_the_second_fpn_decoder_only_and_trains_a_step(real_batch) -> None:
-    _assert_only_the_fusion_differs_from_full("full_second", "convfuser_second")
+    _assert_only_one_kind_differs_from_full("full_second", "fusion", "convfuser_second")
     torch.manual_seed(0)
     model = build_model(compose(["experiment=full_second"]).model, GRID)
     loss = model.loss(model(real_batch).head, real_batch)
@@ -205,7 +205,7 @@ def test_full_second_is_full_with_the_second_fpn_decoder_only_and_trains_a_step(
 
 
 def test_full_xattn_is_full_with_the_instruction_conditioned_fusion_only() -> None:
-    _assert_only_the_fusion_differs_from_full("full_xattn", "xattn")
+    _assert_only_one_kind_differs_from_full("full_xattn", "fusion", "xattn")
     build_model(compose(["experiment=full_xattn"]).model, GRID)
     long = compose(["experiment=full_xattn_long"])
     assert long.model == compose(["experiment=full_xattn"]).model
@@ -221,8 +221,21 @@ def test_full_referent_rgb_is_full_referent_with_a_sharp_match_and_the_lifted_co
     assert model.head.fusion.match_scale == 8.0 and model.bev_encoder.image_branch.raw_colour
 
 
+def test_full_image_foundation_is_full_with_the_shipped_frozen_image_encoder_only() -> None:
+    from safetensors.torch import load_file
+
+    from beacon import zoo
+
+    _assert_only_one_kind_differs_from_full("full_image_foundation", "image_branch", "timm")
+    model = build_model(compose(["experiment=full_image_foundation"]).model, GRID)
+    encoder = model.bev_encoder.image_branch.encoder
+    shipped = load_file(zoo.verified_file("tiny-image-encoder", "model.safetensors"))
+    assert all(torch.equal(encoder.state_dict()[k], v) for k, v in shipped.items())
+    assert not any(p.requires_grad for p in encoder.parameters())
+
+
 def test_full_referent_supervises_the_referent_of_fusion_referent_on_a_real_batch(tiny_train) -> None:
-    _assert_only_the_fusion_differs_from_full("full_referent", "referent")
+    _assert_only_one_kind_differs_from_full("full_referent", "fusion", "referent")
     torch.manual_seed(0)
     model = build_model(compose(["experiment=full_referent"]).model, GRID)
     assert model.loss.referent_weight == 1.0
