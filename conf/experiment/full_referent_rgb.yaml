@@ -1,8 +1,8 @@
 # @package _global_
 # Beyond the paper: experiment=full_referent with a sharp referent match (model.fusion.match_scale 8, not
 # 1/sqrt(64)) and the views' pixel colours lifted into F_BEV beside the tiny CNN's features
-# (model.image_branch.raw_colour). Run H of experiments/grounding/README.md, the full-model run that reads the
-# reference most at equal steps; the second model `make demo` trains.
+# (model.image_branch.raw_colour); the second model `make demo` trains. What it was measured to do:
+# experiments/grounding/README.md.
 defaults:
   - full_referent
 

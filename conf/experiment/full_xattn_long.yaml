@@ -1,7 +1,7 @@
 # @package _global_
 # experiment=full_xattn on a longer Stage-2 schedule (1600 steps at batch 16, about two epochs of the embedded
-# train split; the schedule of the feasibility run that grounded landmark references). About 40 minutes on two
-# CPU cores: beyond the make-demo budget. experiments/grounding/README.md has its numbers.
+# train split). About 40 minutes on two CPU cores: beyond the make-demo budget. experiments/grounding/README.md
+# has its numbers.
 defaults:
   - full_xattn
 
