@@ -36,7 +36,7 @@ def test_a_saved_encoder_loads_exactly(tmp_path) -> None:
 
 def test_a_file_of_another_architecture_is_refused(tmp_path) -> None:
     _, path = _saved(tmp_path, out_indices=(1, 2))
-    with pytest.raises(ValueError, match="holds another encoder.*out_indices"):
+    with pytest.raises(ValueError, match=r"holds another encoder.*out_indices"):
         _branch(path, out_indices=(1, 2, 3))
     with pytest.raises(FileNotFoundError, match="never downloaded"):
         _branch(tmp_path / "absent.safetensors")
