@@ -1,6 +1,6 @@
 # python -m beacon.pretrain (src/beacon/pretrain.py): Stage 0, pretraining the tiny foundation on the embedded world
 # (docs/foundation.md). pretrain=NAME (conf/pretrain/) picks what is pretrained; ship=NAME also writes the result
-# and its model card into src/beacon/zoo/NAME/ (what `make foundation` does).
+# and its model card into the package's zoo, src/beacon/zoo/NAME/ in a checkout (what `make foundation` does).
 defaults:
   - paths: default
   - data: procedural   # the probe's test set renders this dataset's val scenes (its simulator seed and image size)

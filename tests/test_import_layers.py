@@ -40,6 +40,7 @@ LAYERS: list[tuple[str, ...]] = [
         "beacon.report",
         "beacon.inspect",
         "beacon.doctor",
+        "beacon.data.build",
         "beacon.data.stats",
         "beacon.data.verify",
         "beacon.viz.sample",

@@ -23,7 +23,7 @@ curve_every_n_steps: 100
 probe:
   train_set:         # pretrain scenes the encoder never saw
     split: pretrain
-    first_scene: 150
+    first_scene: ${pretrain.train_set.scenes}
     scenes: 20
     poses_per_scene: 10
     seed: ${seed}

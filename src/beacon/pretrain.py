@@ -49,12 +49,18 @@ def _spec(node: DictConfig) -> SetSpec:
 
 
 def ship(encoder_dir: Path, name: str, zoo_dir: Path = zoo.ZOO_DIR) -> Path:
-    """Copy a run's ``encoder/`` folder into the zoo as ``name`` (replacing a previous one), its card renamed."""
-    target = zoo_dir / name
-    shutil.rmtree(target, ignore_errors=True)
-    shutil.copytree(encoder_dir, target)
-    card = {k: v for k, v in zoo.card(name, zoo_dir).items() if k != "files"}
-    zoo.write_card(target, {**card, "name": name, "shipped_from_run": encoder_dir.parent.name})
+    """Copy a run's ``encoder/`` folder into the zoo as ``name``, its card renamed. The new folder is complete
+    before it replaces a previous one (a crash leaves the old folder or the new one, never half of either)."""
+    target, staging, old = zoo_dir / name, zoo_dir / f".{name}.staging", zoo_dir / f".{name}.old"
+    for leftover in (staging, old):
+        shutil.rmtree(leftover, ignore_errors=True)
+    shutil.copytree(encoder_dir, staging)
+    card = {k: v for k, v in json.loads((staging / zoo.CARD).read_text()).items() if k != "files"}
+    zoo.write_card(staging, {**card, "name": name, "shipped_from_run": encoder_dir.parent.name})
+    if target.exists():
+        target.rename(old)
+    staging.rename(target)
+    shutil.rmtree(old, ignore_errors=True)
     print(f"shipped {target}")
     return target
 
@@ -76,6 +82,18 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any] | None:
         "probe_train": _spec(spec.probe.train_set),
         "probe_test": _spec(spec.probe.test_set),
     }
+    train, probe = specs["train"], specs["probe_train"]
+    seen = range(train.first_scene, train.first_scene + train.scenes)
+    if (
+        probe.split == train.split
+        and probe.seed == train.seed
+        and set(seen) & set(range(probe.first_scene, probe.first_scene + probe.scenes))
+    ):
+        raise ValueError(
+            f"the probe's train scenes {probe.first_scene}..{probe.first_scene + probe.scenes - 1} overlap the "
+            f"pretraining scenes {seen.start}..{seen.stop - 1} of split {train.split!r}: the probe must see houses "
+            "the encoder never saw (pretrain.probe.train_set.first_scene)"
+        )
     sets = {name: load_or_render(s, cache, int(cfg.workers)) for name, s in specs.items()}
 
     L.seed_everything(int(cfg.seed), workers=True)
@@ -146,7 +164,9 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any] | None:
         },
     )
     metrics["card"] = {"files": card["files"]}
-    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
+    temporary = run_dir / ".metrics.json.tmp"  # written last and atomically: its presence means the run is done
+    temporary.write_text(json.dumps(metrics, indent=1) + "\n")
+    temporary.replace(run_dir / "metrics.json")
     if cfg.ship:
         ship(encoder_dir, str(cfg.ship))
     print(f"pretrain {spec.name}: {trainer.global_step} steps in {seconds:.0f} s — {run_dir}")

@@ -7,15 +7,17 @@ from pathlib import Path
 
 
 def git_commit() -> str | None:
-    """The commit the beacon source is checked out at, with ``-dirty`` when it has uncommitted changes; None
-    outside a git checkout (an installed wheel)."""
+    """The commit the beacon source is checked out at, with ``-dirty`` when it has uncommitted changes; None when
+    this source is not a checkout's ``src/beacon`` (an installed wheel, even inside another git repository)."""
     here = Path(__file__).parent
     try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, cwd=here
+        top = subprocess.run(
+            ["git", "rev-parse", "--show-toplevel"], capture_output=True, text=True, timeout=10, cwd=here
         ).stdout.strip()
-        if not commit:
+        if not top or Path(top).resolve() != here.parents[1].resolve():  # not beacon's own checkout (a wheel)
             return None
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, cwd=here)
+        commit = commit.stdout.strip()
         status = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no"],
             capture_output=True,

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from beacon.config import compose
-from beacon.data.build import build
+from beacon.data.builder import build
 
 
 def build_tiny(root: Path, *extra: str) -> Path:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from beacon.data import DatasetError, open_split
-from beacon.data.build import scene_quotas
+from beacon.data.builder import scene_quotas
 from beacon.data.construction import CATEGORY_NAMES
 from beacon.data.store import manifest_fingerprint, read_manifest
 from beacon.data.verify import verify
@@ -232,16 +232,19 @@ def test_a_split_declaring_pickle_is_refused(tmp_path, tiny_dataset) -> None:
         open_split(root, "train")
 
 
-def test_two_builds_of_one_config_share_a_fingerprint_that_any_content_change_breaks(tmp_path, tiny_dataset) -> None:
-    again = build_tiny(tmp_path / "again")
-    assert manifest_fingerprint(again) == manifest_fingerprint(tiny_dataset) is not None
+def test_two_builds_of_one_config_share_a_fingerprint_that_any_content_change_breaks(tmp_path) -> None:
+    # One build worker each: with two, the order the workers finish in (and so the stored chunks) is up to the
+    # machine's load (docs/reliability.md), and the fingerprint is of the stored chunks.
+    first = build_tiny(tmp_path / "first", "data.num_workers=1")
+    again = build_tiny(tmp_path / "again", "data.num_workers=1")
+    assert manifest_fingerprint(again) == manifest_fingerprint(first) is not None
     manifest = json.loads((again / "manifest.json").read_text())
     manifest["splits"]["val"]["build_seconds"] = 12345.0  # the build's timing is not content
     (again / "manifest.json").write_text(json.dumps(manifest))
-    assert manifest_fingerprint(again) == manifest_fingerprint(tiny_dataset)
+    assert manifest_fingerprint(again) == manifest_fingerprint(first)
     manifest["splits"]["val"]["chunks"][0]["sha256"] = "0" * 64
     (again / "manifest.json").write_text(json.dumps(manifest))
-    assert manifest_fingerprint(again) != manifest_fingerprint(tiny_dataset)
+    assert manifest_fingerprint(again) != manifest_fingerprint(first)
     assert manifest_fingerprint(tmp_path / "nothing") is None
 
 

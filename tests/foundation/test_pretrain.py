@@ -102,3 +102,12 @@ def test_ship_copies_the_encoder_into_a_zoo_under_its_name(pretrained, tmp_path)
     shipped = zoo.verified_file("tiny-test", "model.safetensors", tmp_path)
     assert shipped == target / "model.safetensors"
     assert zoo.sha256(shipped) == zoo.sha256(pretrained / "run" / "encoder" / "model.safetensors")
+
+
+def test_a_probe_on_houses_the_encoder_saw_is_refused(pretrained, tmp_path) -> None:
+    import subprocess
+
+    command = [sys.executable, "-m", "beacon.pretrain", *_options(pretrained / "data"), f"hydra.run.dir={tmp_path}"]
+    result = subprocess.run([*command, "pretrain.probe.train_set.first_scene=1"], capture_output=True, text=True)
+    assert result.returncode != 0 and "overlap the pretraining scenes 0..1" in result.stderr
+    assert not (tmp_path / "metrics.json").exists()

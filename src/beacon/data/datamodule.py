@@ -118,7 +118,7 @@ class BeaconDataModule(L.LightningDataModule):
         if not self.build_if_missing or self.build_config is None:
             raise FileNotFoundError(f"no dataset at {self.root}; build it with `python -m beacon.data.build`")
         print(f"beacon: no dataset at {self.root} — building it now (python -m beacon.data.build)")
-        from beacon.data.build import build
+        from beacon.data.builder import build
 
         build(self.build_config)
 
@@ -128,7 +128,7 @@ class BeaconDataModule(L.LightningDataModule):
         version made it."""
         manifest = read_manifest(self.root)
         built = manifest["config"]
-        from beacon.data.build import GENERATOR_VERSION
+        from beacon.data.builder import GENERATOR_VERSION
 
         if manifest.get("generator_version") != GENERATOR_VERSION:
             warnings.warn(
