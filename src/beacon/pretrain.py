@@ -102,7 +102,8 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any] | None:
     images = DenseImages(sets["train"], flip=True)
     sampler = ResumableShuffle(len(images), int(cfg.seed))
     loader = DataLoader(images, batch_size=int(optim["batch_size"]), sampler=sampler, drop_last=True)
-    curve = LearningCurve(DenseImages(sets["probe_test"]), int(spec.curve_every_n_steps))
+    probe_test = DenseImages(sets["probe_test"])  # the learning curve's set and the probe's test set
+    curve = LearningCurve(probe_test, int(spec.curve_every_n_steps))
     stage_dir = run_dir / "pretrain"
     trainer = instantiate(
         cfg.trainer,
@@ -134,7 +135,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any] | None:
 
     probe = linear_probe(
         features_and_labels(module.encoder, DenseImages(sets["probe_train"])),
-        features_and_labels(module.encoder, DenseImages(sets["probe_test"])),
+        features_and_labels(module.encoder, probe_test),
         steps=int(spec.probe.steps),
         max_train_pixels=int(spec.probe.max_train_pixels),
         seed=int(cfg.seed),

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torch.utils.data import Dataset
+from torch.utils.data import DataLoader, Dataset
 
 from beacon.foundation.labels import CATEGORY_LABELS, COLOUR_LABELS, IGNORE
 from beacon.foundation.render_set import RenderedSet
@@ -94,13 +94,9 @@ def features_and_labels(
     """Frozen features of every labelled feature pixel of ``dataset`` (P, C) and their labels per task (P,)."""
     encoder.eval()
     features, labels = [], {task: [] for task in TASKS}
-    for start in range(0, len(dataset), batch_size):
-        batch = [dataset[i] for i in range(start, min(start + batch_size, len(dataset)))]
-        rgb = torch.stack([b["rgb"] for b in batch]).float() / 255
-        feature_map = encoder(rgb).permute(0, 2, 3, 1).flatten(0, 2)  # (B·h·w, C)
-        targets = {
-            task: block_labels(torch.stack([b[task] for b in batch]), encoder.stride).flatten() for task in TASKS
-        }
+    for batch in DataLoader(dataset, batch_size=batch_size):
+        feature_map = encoder(batch["rgb"].float() / 255).permute(0, 2, 3, 1).flatten(0, 2)  # (B·h·w, C)
+        targets = {task: block_labels(batch[task], encoder.stride).flatten() for task in TASKS}
         keep = targets["category"] != IGNORE
         features.append(feature_map[keep])
         for task in TASKS:
@@ -164,10 +160,9 @@ class LearningCurve(L.Callback):
         was_training = module.training
         module.eval()
         correct, total = dict.fromkeys(TASKS, 0), 0
-        for start in range(0, len(self.dataset), self.batch_size):
-            batch = [self.dataset[i] for i in range(start, min(start + self.batch_size, len(self.dataset)))]
-            features = module.encoder(torch.stack([b["rgb"] for b in batch]).float() / 255)
-            targets = {t: block_labels(torch.stack([b[t] for b in batch]), module.encoder.stride) for t in TASKS}
+        for batch in DataLoader(self.dataset, batch_size=self.batch_size):
+            features = module.encoder(batch["rgb"].float() / 255)
+            targets = {t: block_labels(batch[t], module.encoder.stride) for t in TASKS}
             labelled = targets["category"] != IGNORE
             total += int(labelled.sum())
             for task, head in module.heads.items():
