@@ -29,8 +29,8 @@ LAYERS: list[tuple[str, ...]] = [
     ("beacon.metrics",),
     ("beacon.viz",),
     ("beacon.lit",),
-    ("beacon.foundation",),
     ("beacon.baselines",),
+    ("beacon.foundation",),
     ("beacon", "beacon.predictor", "beacon.findings", "beacon.cli"),
     COMMANDS := (
         "beacon.train",

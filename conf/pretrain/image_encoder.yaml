@@ -2,6 +2,7 @@
 # every pixel shows (floor, wall, ceiling, pedestrian or a furniture category) and its colour name, on renders of
 # scenes of their own (split "pretrain", never the benchmark's). Loaded by model/image_branch=timm.
 name: image_encoder
+kind: image_encoder
 encoder:
   model_name: resnet10t
   out_indices: [1, 2, 3]

@@ -2,7 +2,8 @@
 config, conf/inspect.yaml; it writes no file).
 
 For each component kind: the chosen name, its class, trainable and frozen parameter counts (an "off" component
-appears under its own name with zero parameters); the output type (heatmap or point) and the training stages.
+appears under its own name with zero parameters), what trains inside the VLM (LoRA, projector, vision tower,
+language model, the new tokens' embedding rows); the output type (heatmap or point) and the training stages.
 Answers "what does this override change?" — compare two invocations.
 """
 
@@ -45,7 +46,10 @@ def describe(cfg) -> dict[str, Any]:
             "trainable_params": trainable,
             "frozen_params": frozen,
         }
-    return {"components": components, "output": model.head.output, "stages": list(cfg.stages)}
+    report = {"components": components, "output": model.head.output, "stages": list(cfg.stages)}
+    if hasattr(modules["vlm"], "trained_parts"):
+        report["vlm_trained_parts"] = modules["vlm"].trained_parts()
+    return report
 
 
 @command("inspect")
@@ -66,6 +70,9 @@ def main(cfg: DictConfig) -> None:
         ("kind", "name", "class", "trainable", "frozen"),
         rows,
     )
+    if "vlm_trained_parts" in report:
+        parts = report["vlm_trained_parts"]
+        print_table("what trains in the VLM", tuple(parts), [tuple(f"{n:,}" for n in parts.values())])
 
 
 if __name__ == "__main__":

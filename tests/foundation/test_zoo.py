@@ -61,6 +61,5 @@ def test_unlisted_missing_and_unknown(shipped) -> None:
 def test_every_shipped_folder_matches_its_card() -> None:
     """What the repository ships (src/beacon/zoo/) passes its own check, file by file."""
     for name in zoo.entries():
-        for file in zoo.card(name)["files"]:
-            zoo.verified_file(name, file)
+        assert zoo.verified_folder(name) == zoo.ZOO_DIR / name
         assert all(p.suffix in (".safetensors", ".json", ".md") for p in (zoo.ZOO_DIR / name).iterdir())

@@ -1,4 +1,5 @@
-# A pretrained InternVL (-hf format) from a local folder; the paper's LoRA and freezing (docs/architecture.md).
+# A pretrained InternVL (-hf format) from a local folder, or a shipped one by name (tiny-vlm: the tiny foundation's,
+# src/beacon/zoo/, sha256-checked); the paper's LoRA and freezing (docs/architecture.md, docs/foundation.md).
 _target_: beacon.models.vlm.internvl_hf.InternVLHF
 pretrained_path: ${paths.weights_dir}/InternVL2-2B-hf
 vision_width: 1024            # InternViT-300M; must match the checkpoint (checked when loading)

@@ -18,6 +18,7 @@ import torch.nn.functional as F
 from torch import nn
 from torch.utils.data import DataLoader, Dataset
 
+from beacon.foundation.curve import Curve
 from beacon.foundation.labels import CATEGORY_LABELS, COLOUR_LABELS, IGNORE
 from beacon.foundation.render_set import RenderedSet
 from beacon.lit.schedule import warmup_cosine
@@ -147,18 +148,16 @@ def linear_probe(
     return result
 
 
-class LearningCurve(L.Callback):
-    """Every ``every_n_steps`` optimiser steps (and at the end), the heads' per-pixel accuracy on ``dataset``
-    (the probe's test set): ``points`` [{step, category_acc, colour_acc}], kept in checkpoints."""
+class LearningCurve(Curve):
+    """The heads' per-pixel accuracy on ``dataset`` (the probe's test set) along training: ``points``
+    [{step, category_acc, colour_acc}]."""
 
     def __init__(self, dataset: DenseImages, every_n_steps: int, batch_size: int = 64) -> None:
-        self.dataset, self.every_n_steps, self.batch_size = dataset, every_n_steps, batch_size
-        self.points: list[dict[str, float]] = []
+        super().__init__(every_n_steps)
+        self.dataset, self.batch_size = dataset, batch_size
 
     @torch.no_grad()
-    def score(self, module: ImageEncoderPretraining, step: int) -> None:
-        was_training = module.training
-        module.eval()
+    def measure(self, module: ImageEncoderPretraining) -> dict[str, float]:
         correct, total = dict.fromkeys(TASKS, 0), 0
         for batch in DataLoader(self.dataset, batch_size=self.batch_size):
             features = module.encoder(batch["rgb"].float() / 255)
@@ -167,19 +166,4 @@ class LearningCurve(L.Callback):
             total += int(labelled.sum())
             for task, head in module.heads.items():
                 correct[task] += int(((head(features).argmax(1) == targets[task]) & labelled).sum())
-        module.train(was_training)
-        self.points.append({"step": step, **{f"{t}_acc": 100.0 * correct[t] / max(total, 1) for t in TASKS}})
-
-    def on_train_batch_end(self, trainer: L.Trainer, module: L.LightningModule, *args) -> None:
-        if self.every_n_steps and trainer.global_step % self.every_n_steps == 0:
-            self.score(module, trainer.global_step)
-
-    def on_train_end(self, trainer: L.Trainer, module: L.LightningModule) -> None:
-        if not self.points or self.points[-1]["step"] != trainer.global_step:
-            self.score(module, trainer.global_step)
-
-    def state_dict(self) -> dict[str, Any]:
-        return {"points": self.points}
-
-    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
-        self.points = list(state_dict["points"])
+        return {f"{t}_acc": 100.0 * correct[t] / max(total, 1) for t in TASKS}

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -20,8 +21,9 @@ from rich.progress import Progress
 
 from beacon.foundation.labels import dense_labels
 from beacon.sim.procedural.renderer import RigSpec
+from beacon.sim.procedural.scene import Scene
 from beacon.sim.procedural.simulator import ProceduralSimulator, scene_seed
-from beacon.sim.protocol import Pose
+from beacon.sim.protocol import Observation, Pose
 
 #: Bumped when what a spec renders changes, so that old caches are not reused.
 RENDER_VERSION = 1
@@ -62,29 +64,41 @@ class RenderedSet:
         )
 
 
-def _render_scene(spec: SetSpec, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def observations(spec: SetSpec, index: int) -> Iterator[tuple[Scene, Pose, Observation]]:
+    """Scene ``index`` of ``spec`` and its ``poses_per_scene`` observations at random free poses (random yaw and
+    timestep), deterministic from the spec."""
     scene_id = f"{spec.split}-{index:04d}"
     simulator = ProceduralSimulator(
         seed=spec.seed, scenes={spec.split: index + 1}, rig=RigSpec(size=spec.image_size), cache_scenes=1
     )
     scene = simulator.scene(scene_id)
     rng = np.random.default_rng(scene_seed(spec.seed + 7, scene_id))
-    rgb, category, colour = [], [], []
-    while len(rgb) < spec.poses_per_scene:
+    made = 0
+    while made < spec.poses_per_scene:
         xy = rng.uniform((0.0, 0.0), (scene.layout.width, scene.layout.depth), size=(64, 2))
         free = xy[scene.is_free(xy)]
-        for x, y in free[: spec.poses_per_scene - len(rgb)]:
+        for x, y in free[: spec.poses_per_scene - made]:
             pose = Pose(float(x), float(y), float(rng.uniform(-np.pi, np.pi)))
-            observation = simulator.render(scene_id, pose, int(rng.integers(simulator.timesteps)))
-            labels = dense_labels(observation, scene.instance_colours)
-            rgb.append(observation.rgb)
-            category.append(labels[0])
-            colour.append(labels[1])
-    return np.stack(rgb), np.stack(category), np.stack(colour)
+            made += 1
+            yield scene, pose, simulator.render(scene_id, pose, int(rng.integers(simulator.timesteps)))
 
 
-def render(spec: SetSpec, workers: int = 2) -> RenderedSet:
-    """Render the set (``workers`` processes, one scene each at a time), with a progress bar."""
+def _render_scene(spec: SetSpec, index: int) -> dict[str, np.ndarray]:
+    rgb, category, colour = [], [], []
+    for scene, _, observation in observations(spec, index):
+        labels = dense_labels(observation, scene.instance_colours)
+        rgb.append(observation.rgb)
+        category.append(labels[0])
+        colour.append(labels[1])
+    return {"rgb": np.stack(rgb), "category": np.stack(category), "colour": np.stack(colour)}
+
+
+SceneRenderer = Callable[[SetSpec, int], dict[str, np.ndarray]]
+
+
+def render(spec: SetSpec, workers: int = 2, render_scene: SceneRenderer = _render_scene) -> dict[str, np.ndarray]:
+    """Render the set's scenes with ``render_scene`` (``workers`` processes, one scene each at a time), with a
+    progress bar: each array of the scenes' parts, concatenated along the first axis."""
     indices = range(spec.first_scene, spec.first_scene + spec.scenes)
     parts = []
     with (
@@ -92,21 +106,29 @@ def render(spec: SetSpec, workers: int = 2) -> RenderedSet:
         ProcessPoolExecutor(max(workers, 1), initializer=torch.set_num_threads, initargs=(1,)) as pool,
     ):
         task = progress.add_task(f"rendering {spec.split} ({spec.scenes} scenes)", total=spec.scenes)
-        for part in pool.map(_render_scene, [spec] * len(indices), indices):
+        for part in pool.map(render_scene, [spec] * len(indices), indices):
             parts.append(part)
             progress.advance(task)
-    return RenderedSet(*(np.concatenate([p[k] for p in parts]) for k in range(3)))
+    return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+
+
+def load_or_render_arrays(
+    spec: SetSpec, cache_dir: str | Path, workers: int = 2, render_scene: SceneRenderer = _render_scene, kind: str = ""
+) -> dict[str, np.ndarray]:
+    """The arrays of the set from ``cache_dir/<kind><split>-<fingerprint>.npz``, rendered by ``render_scene`` and
+    written there first when missing (``kind`` tells sets of other renderers apart)."""
+    path = Path(cache_dir) / f"{kind}{spec.split}-{spec.fingerprint()}.npz"
+    if path.is_file():
+        with np.load(path) as stored:
+            return {key: stored[key] for key in stored.files}
+    arrays = render(spec, workers, render_scene)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.tmp.npz")
+    np.savez(temporary, **arrays)
+    temporary.replace(path)
+    return arrays
 
 
 def load_or_render(spec: SetSpec, cache_dir: str | Path, workers: int = 2) -> RenderedSet:
-    """The set from ``cache_dir/<split>-<fingerprint>.npz``, rendered and written there first when missing."""
-    path = Path(cache_dir) / f"{spec.split}-{spec.fingerprint()}.npz"
-    if path.is_file():
-        with np.load(path) as stored:
-            return RenderedSet(stored["rgb"], stored["category"], stored["colour"])
-    rendered = render(spec, workers)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp.npz")
-    np.savez(temporary, rgb=rendered.rgb, category=rendered.category, colour=rendered.colour)
-    temporary.replace(path)
-    return rendered
+    """The dense-label set of ``spec`` (cached under ``cache_dir``, :func:`load_or_render_arrays`)."""
+    return RenderedSet(**load_or_render_arrays(spec, cache_dir, workers))

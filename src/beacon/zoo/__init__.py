@@ -1,6 +1,6 @@
 """The shipped pretrained foundation: one folder per model under ``src/beacon/zoo/`` (docs/foundation.md).
 
-Each folder holds safetensors files only, ``card.json`` (the command and commit that built it, the data it saw,
+Each folder holds weights as safetensors only (never a pickle) beside their JSON configs, ``card.json`` (the command and commit that built it, the data it saw,
 its metrics and the sha256 and size of every file) and ``README.md``, the same card for people. A file is handed
 out only after its size and sha256 match the card; a truncated, altered or unlisted file is refused, named.
 """
@@ -15,6 +15,7 @@ from typing import Any
 #: Where the shipped folders are.
 ZOO_DIR = Path(__file__).resolve().parent
 CARD = "card.json"
+README = "README.md"
 
 
 class ZooIntegrityError(ValueError):
@@ -66,8 +67,21 @@ def verified_file(name: str, file: str, root: Path = ZOO_DIR) -> Path:
 
 
 def file_entries(folder: Path) -> dict[str, dict[str, Any]]:
-    """``{file: {"sha256", "bytes"}}`` of every safetensors file in ``folder``, for a card."""
-    return {p.name: {"sha256": sha256(p), "bytes": p.stat().st_size} for p in sorted(folder.glob("*.safetensors"))}
+    """``{file: {"sha256", "bytes"}}`` of every file in ``folder`` but the card itself, for a card."""
+    files = sorted(p for p in folder.iterdir() if p.is_file() and p.name not in (CARD, README))
+    return {p.name: {"sha256": sha256(p), "bytes": p.stat().st_size} for p in files}
+
+
+def verified_folder(name: str, root: Path = ZOO_DIR) -> Path:
+    """``root/name`` once every file its card lists is verified (:func:`verified_file`) and it holds no other."""
+    folder = root / name
+    listed = card(name, root).get("files", {})
+    unlisted = sorted(p.name for p in folder.iterdir() if p.is_file() and p.name not in (CARD, README, *listed))
+    if unlisted:
+        raise ZooIntegrityError(f"{folder} holds files its card does not list: {', '.join(unlisted)}")
+    for file in listed:
+        verified_file(name, file, root)
+    return folder
 
 
 def write_card(folder: Path, content: dict[str, Any]) -> dict[str, Any]:

@@ -78,7 +78,8 @@ class EgoAlignedVLM(nn.Module):
             )
             inject_adapter_in_model(config, model)
         self._set_trainable(train_vision_tower, train_language_model, new_tokens)
-        self._prefix = self._prompt_prefix()
+        self.views_prefix = self._views_prefix()
+        self._prefix = self.views_prefix + self._words("instruction :")
 
     # ---- trainable parameters ------------------------------------------------------------------------------
     def _set_trainable(self, vision: bool, language: bool, new_tokens: tuple[str, ...]) -> None:
@@ -103,6 +104,28 @@ class EgoAlignedVLM(nn.Module):
             keep[rows] = 1.0
             embeddings.requires_grad = True
             embeddings.register_hook(lambda grad: grad * keep.to(grad.device, grad.dtype))
+
+    def trained_parts(self) -> dict[str, int]:
+        """Parameters that train, by part: ``lora``, ``projector``, ``vision_tower``, ``language_model`` (its own
+        weights and the output head), ``new_token_rows`` (the embedding rows of the added tokens, when the rest of
+        the embedding is frozen)."""
+        inner = self.model.model
+        embeddings = self.model.get_input_embeddings().weight
+        parts = dict.fromkeys(("lora", "projector", "vision_tower", "language_model", "new_token_rows"), 0)
+        for name, parameter in self.model.named_parameters():
+            if not parameter.requires_grad:
+                continue
+            if "lora_" in name:
+                parts["lora"] += parameter.numel()
+            elif parameter is embeddings and self.trained_rows is not None:
+                parts["new_token_rows"] += len(self.trained_rows) * embeddings.shape[1]
+            elif name.startswith("model.multi_modal_projector"):
+                parts["projector"] += parameter.numel()
+            elif name.startswith("model.vision_tower"):
+                parts["vision_tower"] += parameter.numel()
+            else:
+                parts["language_model"] += parameter.numel()
+        return parts
 
     @property
     def hidden_size(self) -> int:
@@ -133,11 +156,12 @@ class EgoAlignedVLM(nn.Module):
             )
         return ids[: self.max_instruction_tokens]
 
-    def _prompt_prefix(self) -> list[int]:
+    def _views_prefix(self) -> list[int]:
+        """The ids every prompt starts with: ``<s>`` and each view's name and image-token placeholders."""
         ids = [self.tokenizer.bos_token_id] if self.tokenizer.bos_token_id is not None else []
         for name in VIEW_NAMES:
             ids += self._words(name) + [self.image_token_id] * self.tokens_per_view
-        return ids + self._words("instruction :")
+        return ids
 
     def tokenize(self, instructions: list[str], answers: list[str] | None = None) -> dict[str, torch.Tensor]:
         """Prompt ids (B, T) right-padded, attention_mask, instruction_mask (instruction words and [NAV]) and, with
@@ -185,15 +209,19 @@ class EgoAlignedVLM(nn.Module):
         tokens = inner.multi_modal_projector(shuffled.reshape(batch * views, -1, shuffled.shape[-1]))
         return tokens.reshape(batch, views * tokens.shape[1], -1)
 
+    def embed(self, batch: dict, input_ids: torch.Tensor) -> torch.Tensor:
+        """Input embeddings (B, T, D) of prompt ids (B, T) whose image placeholders hold the batch's image tokens."""
+        embeddings = self.model.get_input_embeddings()(input_ids)
+        images = self.image_features(batch["rgb"], batch["depth"], batch["intrinsics"], batch["cam_to_agent"])
+        image_slots = (input_ids == self.image_token_id)[..., None]
+        return embeddings.masked_scatter(image_slots, images.to(embeddings.dtype))
+
     def forward(self, batch: dict, with_logits: bool = False, answers: list[str] | None = None) -> VLMOutput:
         """VLM output for a batch (the layout of docs/geometry.md, with ``instruction`` strings); with ``answers`` the
         prompt ends in the answer and the output carries ``labels`` for the language-modelling loss."""
         device = batch["depth"].device
         tokens = {k: v.to(device) for k, v in self.tokenize(batch["instruction"], answers).items()}
-        embeddings = self.model.get_input_embeddings()(tokens["input_ids"])
-        images = self.image_features(batch["rgb"], batch["depth"], batch["intrinsics"], batch["cam_to_agent"])
-        image_slots = (tokens["input_ids"] == self.image_token_id)[..., None]
-        embeddings = embeddings.masked_scatter(image_slots, images.to(embeddings.dtype))
+        embeddings = self.embed(batch, tokens["input_ids"])
         hidden = self.model.model.language_model(
             inputs_embeds=embeddings, attention_mask=tokens["attention_mask"]
         ).last_hidden_state

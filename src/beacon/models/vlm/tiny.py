@@ -17,7 +17,8 @@ from beacon.registry import register
 
 @register("vlm", "tiny")
 class TinyVLM(EgoAlignedVLM):
-    """A few-layer InternVL (InternViT-style vision tower + Qwen2 language model) built from scratch."""
+    """A few-layer InternVL (InternViT-style vision tower + Qwen2 language model) built from scratch; the
+    tokenizer's vocabulary is the procedural one plus ``extra_words``; ``train_base`` trains every weight."""
 
     def __init__(
         self,
@@ -29,12 +30,15 @@ class TinyVLM(EgoAlignedVLM):
         text_width: int = 256,
         text_layers: int = 2,
         heads: int = 4,
+        downsample_ratio: float = 0.5,
         lora_rank: int = 16,
         lora_alpha: int = 32,
         lora_dropout: float = 0.05,
         max_instruction_tokens: int = 48,
+        extra_words: tuple[str, ...] = (),
+        train_base: bool = True,
     ) -> None:
-        tokenizer = build_tokenizer()
+        tokenizer = build_tokenizer(extra_words=extra_words)
         vision = InternVLVisionConfig(
             hidden_size=vision_width,
             num_hidden_layers=vision_layers,
@@ -57,7 +61,7 @@ class TinyVLM(EgoAlignedVLM):
             vision_config=vision.to_dict(),
             text_config=text.to_dict(),
             image_token_id=tokenizer.convert_tokens_to_ids(IMAGE_TOKEN),
-            downsample_ratio=0.5,
+            downsample_ratio=downsample_ratio,
         )
         super().__init__(
             InternVLForConditionalGeneration(config),
@@ -66,7 +70,7 @@ class TinyVLM(EgoAlignedVLM):
             lora_rank,
             lora_alpha,
             lora_dropout,
-            train_vision_tower=True,
-            train_language_model=True,
+            train_vision_tower=train_base,
+            train_language_model=train_base,
             max_instruction_tokens=max_instruction_tokens,
         )

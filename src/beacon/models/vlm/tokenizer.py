@@ -34,12 +34,12 @@ def procedural_vocabulary() -> list[str]:
     return sorted(words)
 
 
-def build_tokenizer(words: list[str] | None = None) -> PreTrainedTokenizerFast:
-    """A word-level tokenizer: special tokens first, then ``words`` (default: the procedural vocabulary)."""
+def build_tokenizer(extra_words: tuple[str, ...] = ()) -> PreTrainedTokenizerFast:
+    """A word-level tokenizer: special tokens first, then the procedural vocabulary, then ``extra_words``."""
     from tokenizers import Tokenizer, models, normalizers, pre_tokenizers
 
     vocabulary = {token: i for i, token in enumerate(SPECIAL_TOKENS)}
-    for word in words or procedural_vocabulary():
+    for word in [*procedural_vocabulary(), *extra_words]:
         vocabulary.setdefault(word, len(vocabulary))
     core = Tokenizer(models.WordLevel(vocab=vocabulary, unk_token=UNK))
     core.normalizer = normalizers.Lowercase()

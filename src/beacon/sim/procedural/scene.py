@@ -46,6 +46,11 @@ class SceneObject:
         return f"{self.colour} {self.category}"
 
 
+def furniture_instance(layout: Layout, obj: SceneObject) -> int:
+    """The instance id of a furniture piece in the renders (after the walls' ids)."""
+    return len(layout.walls) + obj.index
+
+
 @dataclass
 class Primitives:
     """Render primitives. Boxes: min/max (N, 3). Cylinders: centre (M, 2), radius, z range (M,). Each has a linear
@@ -75,6 +80,11 @@ class Scene:
     instance_categories: dict[int, str] = field(default_factory=dict)
     floor_colours: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     instance_colours: dict[int, str] = field(default_factory=dict)  # furniture instance id -> its colour name
+
+    @property
+    def furniture_by_instance(self) -> dict[int, SceneObject]:
+        """Render instance id -> the furniture piece it belongs to."""
+        return {furniture_instance(self.layout, obj): obj for obj in self.objects}
 
     @property
     def rooms(self) -> list[Room]:
@@ -252,9 +262,8 @@ def _static_primitives(
         box_pattern.append(0)
         instance_classes[index] = "wall"
         box_instance.append(index)
-    base = len(layout.walls)
     for obj in objects:
-        instance = base + obj.index
+        instance = furniture_instance(layout, obj)
         instance_classes[instance] = "furniture"
         instance_categories[instance] = obj.category
         instance_colours[instance] = obj.colour

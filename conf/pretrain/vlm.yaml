@@ -1,0 +1,38 @@
+# The tiny VLM, InternVL2's stand-in: the InternVL architecture of vlm=tiny with a finer vision tower (7-pixel
+# patches, pixel shuffle 0.25, so the language model still sees 16 tokens per view), every weight trained on
+# grounded questions about renders of scenes of their own (split "pretrain", never the benchmark's): naming,
+# pointing, where an object lies, counting, which is nearer (beacon.foundation.grounded_qa). Exported as a
+# transformers -hf InternVL folder, loaded by model/vlm=internvl_hf.
+name: vlm
+kind: vlm
+vlm:
+  image_size: ${data.image_size}
+  patch_size: 7
+  downsample_ratio: 0.25
+  vision_width: 128
+  vision_layers: 3
+  text_width: 256
+  text_layers: 3
+  heads: 4
+train_set:           # 800 scenes × 6 poses = 4 800 observations, 8 questions each
+  split: pretrain
+  scenes: 800
+  poses_per_scene: 6
+  seed: ${seed}
+  image_size: ${data.image_size}
+turns: 8
+optim:
+  lr: 1.0e-3
+  weight_decay: 0.01
+  warmup_steps: 100
+  max_steps: 2800
+  batch_size: 16
+# Every N steps, exact match by kind on the test set's questions (the learning curve in metrics.json).
+curve_every_n_steps: 400
+test_set:            # the benchmark's val houses
+  split: val
+  scenes: ${data.val_scenes}
+  poses_per_scene: 5
+  seed: ${data.seed}
+  image_size: ${data.image_size}
+test_turns: 6

@@ -1,0 +1,223 @@
+"""Pretraining the tiny VLM on grounded questions (:mod:`beacon.foundation.grounded_qa`), and measuring it.
+
+The model is the InternVL architecture of ``vlm=tiny`` (transformers' InternVLForConditionalGeneration and the
+procedural word-level tokenizer, extended by the questions' words), every weight trained, no 3D position encoding
+and no LoRA: the plain VLM that Stage 1 later adapts, as the paper adapts InternVL2. A training sequence is one
+observation and several questions about it, a conversation:
+
+    <s> front <IMG>×n left <IMG>×n back <IMG>×n right <IMG>×n question : {q1} answer : {a1} </s> question : …
+
+with the language-modelling loss on the answers and their ``</s>``. It is measured one question at a time
+(single-turn prompts ending in ``answer :``): exact match by kind, teacher-forced (every answer token the most
+likely one, which is what greedy decoding would write), and for pointing the decoded point inside the piece's mask.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+import torch.nn.functional as F
+from rich.progress import track
+from torch.utils.data import DataLoader, Dataset
+
+from beacon.foundation.curve import Curve
+from beacon.foundation.grounded_qa import ANSWER, KINDS, QA, QUESTION, WORDS, in_mask
+from beacon.foundation.grounded_views import GroundedViews
+from beacon.lit.schedule import warmup_cosine
+from beacon.models.pos3d.none import NoPositionEncoding3D
+from beacon.models.vlm.ego_aligned import IGNORE_INDEX
+from beacon.models.vlm.tiny import TinyVLM
+
+
+class Conversations(Dataset):
+    """Conversations (lists of :class:`QA` about one observation; empty ones are left out), each with its
+    observation of ``views``: rgb uint8 (V, 3, H, W), depth float32 (V, H, W), intrinsics (V, 3, 3), cam_to_agent
+    (V, 4, 4), and ``qa``."""
+
+    def __init__(self, views: GroundedViews, conversations: list[list[QA]]) -> None:
+        self.views, self.conversations = views, [turns for turns in conversations if turns]
+
+    def __len__(self) -> int:
+        return len(self.conversations)
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        turns = self.conversations[index]
+        observation = turns[0].index
+        return {
+            "rgb": torch.from_numpy(self.views.rgb[observation]).permute(0, 3, 1, 2),
+            "depth": torch.from_numpy(self.views.depth[observation].astype(np.float32)),
+            "intrinsics": torch.from_numpy(self.views.intrinsics[observation]),
+            "cam_to_agent": torch.from_numpy(self.views.cam_to_agent[observation]),
+            "qa": turns,
+        }
+
+
+def collate(items: list[dict[str, Any]]) -> dict[str, Any]:
+    out = {key: torch.stack([item[key] for item in items]) for key in ("rgb", "depth", "intrinsics", "cam_to_agent")}
+    out["qa"] = [item["qa"] for item in items]
+    return out
+
+
+class VLMPretraining(L.LightningModule):
+    """The tiny VLM (``vlm``: TinyVLM's shape arguments) and its language-modelling loss on grounded answers."""
+
+    def __init__(self, vlm: dict[str, Any], optim: dict[str, Any]) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        self.vlm = TinyVLM(NoPositionEncoding3D(), **vlm, lora_rank=0, extra_words=WORDS, train_base=True)
+        self.optim = optim
+        self._question, self._answer = self.vlm._words(QUESTION), self.vlm._words(ANSWER)
+
+    # ---- sequences -----------------------------------------------------------------------------------------
+    def prompt(self, question: str) -> list[int]:
+        """The ids of a single-turn prompt: the views, the question, ``answer :``."""
+        return self.vlm.views_prefix + self._question + self.vlm._words(question) + self._answer
+
+    def sequences(self, conversations: list[list[QA]]) -> dict[str, torch.Tensor]:
+        """input_ids, attention_mask and labels (B, T), right-padded: each row the views and its questions in turn,
+        labelled on the answers and their end-of-sequence tokens."""
+        eos, rows, labels = self.vlm.tokenizer.eos_token_id, [], []
+        for turns in conversations:
+            ids, label = list(self.vlm.views_prefix), [IGNORE_INDEX] * len(self.vlm.views_prefix)
+            for qa in turns:
+                question = self._question + self.vlm._words(qa.question) + self._answer
+                answer = [*self.vlm._words(qa.answer), eos]
+                ids += question + answer
+                label += [IGNORE_INDEX] * len(question) + answer
+            rows.append(ids)
+            labels.append(label)
+        length, pad = max(len(r) for r in rows), self.vlm.tokenizer.pad_token_id
+        return {
+            "input_ids": torch.tensor([r + [pad] * (length - len(r)) for r in rows]),
+            "attention_mask": torch.tensor([[1] * len(r) + [0] * (length - len(r)) for r in rows]),
+            "labels": torch.tensor([lb + [IGNORE_INDEX] * (length - len(lb)) for lb in labels]),
+        }
+
+    def logits(self, batch: dict[str, Any], input_ids: torch.Tensor, attention_mask: torch.Tensor) -> torch.Tensor:
+        """(B, T, vocabulary) next-token logits of prompt ids over the batch's views."""
+        embeddings = self.vlm.embed(batch, input_ids)
+        hidden = self.vlm.model.model.language_model(
+            inputs_embeds=embeddings, attention_mask=attention_mask
+        ).last_hidden_state
+        return self.vlm.model.lm_head(hidden)
+
+    def loss(self, batch: dict[str, Any]) -> torch.Tensor:
+        tokens = {k: v.to(self.device) for k, v in self.sequences(batch["qa"]).items()}
+        logits = self.logits(batch, tokens["input_ids"], tokens["attention_mask"])
+        return F.cross_entropy(
+            logits[:, :-1].flatten(0, 1), tokens["labels"][:, 1:].flatten(), ignore_index=IGNORE_INDEX
+        )
+
+    def training_step(self, batch: dict[str, Any], batch_index: int) -> torch.Tensor:
+        loss = self.loss(batch)
+        self.log("pretrain/loss", loss, prog_bar=True, batch_size=len(batch["qa"]))
+        return loss
+
+    def configure_optimizers(self):
+        optimizer = torch.optim.AdamW(
+            self.parameters(), lr=float(self.optim["lr"]), weight_decay=float(self.optim["weight_decay"])
+        )
+        scheduler = warmup_cosine(optimizer, int(self.optim["warmup_steps"]), int(self.trainer.max_steps))
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
+
+    # ---- answering -----------------------------------------------------------------------------------------
+    @torch.no_grad()
+    def generate(self, batch: dict[str, Any], questions: list[str], max_new_tokens: int = 16) -> list[str]:
+        """Greedy answers to one question per observation of ``batch``, decoded up to ``</s>``."""
+        prompts = [self.prompt(q) for q in questions]
+        lengths = torch.tensor([len(p) for p in prompts])
+        width, pad, eos = int(lengths.max()) + max_new_tokens, self.vlm.tokenizer.pad_token_id, self.vlm.tokenizer.eos_token_id
+        ids = torch.tensor([p + [pad] * (width - len(p)) for p in prompts], device=self.device)
+        mask = (torch.arange(width)[None] < lengths[:, None]).long().to(self.device)
+        embeddings = self.vlm.embed(batch, ids)
+        table = self.vlm.model.get_input_embeddings()
+        rows, done, answers = torch.arange(len(prompts)), torch.zeros(len(prompts), dtype=torch.bool), [[] for _ in prompts]
+        for _ in range(max_new_tokens):
+            hidden = self.vlm.model.model.language_model(inputs_embeds=embeddings, attention_mask=mask).last_hidden_state
+            token = self.vlm.model.lm_head(hidden[rows, lengths - 1]).argmax(-1).cpu()
+            for k in rows[~done].tolist():
+                if int(token[k]) == eos:
+                    done[k] = True
+                    continue
+                answers[k].append(int(token[k]))
+                embeddings[k, lengths[k]] = table(token[k : k + 1].to(self.device))[0]
+                mask[k, lengths[k]] = 1
+                lengths[k] += 1
+            if done.all():
+                break
+        return [self.vlm.tokenizer.decode(a) for a in answers]
+
+    @torch.no_grad()
+    def exact_match(self, views: GroundedViews, qas: list[QA], batch_size: int = 32) -> dict[str, float]:
+        """Per kind (and ``all``), the share of single-turn questions whose every answer token is the most likely."""
+        was_training = self.training
+        self.eval()
+        hits: dict[str, list[bool]] = defaultdict(list)
+        dataset = Conversations(views, [[qa] for qa in qas])
+        for start in range(0, len(qas), batch_size):
+            chunk = [dataset[k] for k in range(start, min(start + batch_size, len(qas)))]
+            batch = {k: (v.to(self.device) if torch.is_tensor(v) else v) for k, v in collate(chunk).items()}
+            tokens = {k: v.to(self.device) for k, v in self.sequences(batch["qa"]).items()}
+            predicted = self.logits(batch, tokens["input_ids"], tokens["attention_mask"])[:, :-1].argmax(-1)
+            labels = tokens["labels"][:, 1:]
+            correct = ((predicted == labels) | (labels == IGNORE_INDEX)).all(-1)
+            for item, ok in zip(batch["qa"], correct.tolist(), strict=True):
+                hits[item[0].kind].append(ok)
+        self.train(was_training)
+        scores = {kind: float(np.mean(hits[kind])) for kind in KINDS if hits[kind]}
+        scores["all"] = float(np.mean([ok for values in hits.values() for ok in values]))
+        return scores
+
+    @torch.no_grad()
+    def pointing(self, views: GroundedViews, qas: list[QA], batch_size: int = 32) -> dict[str, float]:
+        """Decoded pointing answers: the share naming the right view and the share inside the piece's mask."""
+        points = [qa for qa in qas if qa.kind == "point"]
+        was_training = self.training
+        self.eval()
+        right_view, inside = [], []
+        dataset = Conversations(views, [[qa] for qa in points])
+        for start in track(range(0, len(points), batch_size), description="pointing", transient=True):
+            chunk = [dataset[k] for k in range(start, min(start + batch_size, len(points)))]
+            batch = {k: (v.to(self.device) if torch.is_tensor(v) else v) for k, v in collate(chunk).items()}
+            answers = self.generate(batch, [item[0].question for item in batch["qa"]])
+            for item, answer in zip(batch["qa"], answers, strict=True):
+                view, hit = in_mask(views, item[0], answer)
+                right_view.append(view)
+                inside.append(hit)
+        self.train(was_training)
+        return {"questions": len(points), "right_view": float(np.mean(right_view)), "in_mask": float(np.mean(inside))}
+
+    def save_hf(self, folder: Path) -> None:
+        """The VLM as a transformers -hf InternVL folder (safetensors weights, config, tokenizer)."""
+        folder.mkdir(parents=True, exist_ok=True)
+        self.vlm.model.save_pretrained(folder, safe_serialization=True)
+        self.vlm.tokenizer.save_pretrained(folder)
+
+
+def majority(qas: list[QA]) -> dict[str, float]:
+    """Per kind, the share of questions answered by that kind's most common answer: the chance level that knowing
+    only the question's form reaches (pointing: the most common answer text, a near-zero level)."""
+    by_kind: dict[str, list[str]] = defaultdict(list)
+    for qa in qas:
+        by_kind[qa.kind].append(qa.answer)
+    return {
+        kind: max(answers.count(a) for a in set(answers)) / len(answers) for kind, answers in by_kind.items()
+    }
+
+
+class QACurve(Curve):
+    """:meth:`VLMPretraining.exact_match` on held-out questions along training."""
+
+    def __init__(self, views: GroundedViews, qas: list[QA], every_n_steps: int) -> None:
+        super().__init__(every_n_steps)
+        self.views, self.qas = views, qas
+
+    def measure(self, module: VLMPretraining) -> dict[str, float]:
+        return module.exact_match(self.views, self.qas)
+
+

@@ -1,0 +1,139 @@
+"""``python -m beacon.pretrain pretrain=vlm`` at smoke size: the run folder and its scores, the -hf export that
+transformers and ``vlm=internvl_hf`` load unchanged (weights equal to the trained ones, the tokenizer with
+<IMG_CONTEXT>), the shipped folder's integrity check, LoRA-only training on top of it, and greedy answers equal to
+a one-sample-at-a-time decoding."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from beacon import zoo
+from beacon.foundation.grounded_qa import KINDS
+from beacon.foundation.vlm import VLMPretraining
+from beacon.models.pos3d.mlp import MLPPositionEncoding3D
+from beacon.models.vlm.internvl_hf import InternVLHF
+from beacon.models.vlm.tokenizer import IMAGE_TOKEN, NAV_TOKEN
+from tests.lit.conftest import beacon
+
+SHAPE = {"patch_size": 14, "downsample_ratio": 0.5, "vision_width": 32, "vision_layers": 1, "text_width": 32}
+SHAPE |= {"text_layers": 1, "heads": 2}
+
+
+def _options(data: Path) -> list[str]:
+    return [
+        f"paths.data_dir={data}",
+        "pretrain=vlm",
+        *(f"pretrain.vlm.{key}={value}" for key, value in SHAPE.items()),
+        "pretrain.train_set.scenes=2",
+        "pretrain.train_set.poses_per_scene=4",
+        "pretrain.test_set.scenes=1",
+        "pretrain.test_set.poses_per_scene=3",
+        "pretrain.optim.max_steps=4",
+        "pretrain.optim.batch_size=2",
+        "pretrain.optim.warmup_steps=1",
+        "pretrain.curve_every_n_steps=2",
+        "checkpoint.every_n_steps=2",
+        "workers=1",
+    ]
+
+
+@pytest.fixture(scope="module")
+def pretrained(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("pretrain-vlm")
+    beacon("pretrain", *_options(root / "data"), f"hydra.run.dir={root / 'run'}")
+    return root / "run"
+
+
+def test_the_run_folder_and_its_scores(pretrained) -> None:
+    metrics = json.loads((pretrained / "metrics.json").read_text())
+    assert metrics["kind"] == "vlm" and metrics["steps"] == 4 and metrics["export"] == "vlm"
+    assert [p["step"] for p in metrics["learning_curve"]] == [2, 4]
+    assert set(metrics["exact_match"]) <= {*KINDS, "all"} and 0 <= metrics["exact_match"]["all"] <= 1
+    assert metrics["pointing"]["questions"] > 0
+    assert 0 <= metrics["pointing"]["in_mask"] <= 1 and 0 <= metrics["pointing"]["right_view"] <= 1
+    assert all(0 < share <= 1 for share in metrics["majority_answer"].values())
+    assert metrics["sets"]["test"]["split"] == "val" and metrics["sets"]["train"]["split"] == "pretrain"
+
+
+def test_the_export_is_an_internvl_hf_folder_that_internvl_hf_loads_exactly(pretrained) -> None:
+    from transformers import AutoTokenizer, InternVLForConditionalGeneration
+
+    folder = pretrained / "vlm"
+    tokenizer = AutoTokenizer.from_pretrained(folder, local_files_only=True)
+    assert tokenizer.convert_tokens_to_ids(IMAGE_TOKEN) != tokenizer.unk_token_id
+    plain = InternVLForConditionalGeneration.from_pretrained(folder, local_files_only=True).state_dict()
+    width = SHAPE["vision_width"]
+    loaded = InternVLHF(MLPPositionEncoding3D(width), str(folder), vision_width=width, dtype="float32")
+    assert loaded.tokens_per_view == (112 // 14 // 2) ** 2
+    assert loaded.tokenizer.convert_tokens_to_ids(NAV_TOKEN) != tokenizer.unk_token_id
+    trained = torch.load(pretrained / "pretrain" / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+    state = loaded.model.state_dict()
+    assert len(plain) == len([k for k in trained if k.startswith("vlm.model.")]) > 0
+    for name, tensor in plain.items():
+        assert torch.equal(trained[f"vlm.model.{name}"], tensor), name
+        stem, _, leaf = name.rpartition(".")
+        key = name if name in state else f"{stem}.base_layer.{leaf}"  # LoRA wraps the targeted layers
+        assert torch.equal(state[key], tensor), name
+    parts = loaded.trained_parts()
+    assert parts["vision_tower"] == 0 and parts["language_model"] == 0
+    assert parts["lora"] > 0 and parts["projector"] > 0 and parts["new_token_rows"] == loaded.hidden_size
+
+
+def test_a_shipped_vlm_folder_is_checked_file_by_file(pretrained, tmp_path) -> None:
+    from beacon.pretrain import ship
+
+    target = ship(pretrained / "vlm", "tiny-vlm-test", zoo_dir=tmp_path)
+    listed = set(zoo.card("tiny-vlm-test", tmp_path)["files"])
+    assert {"config.json", "model.safetensors", "tokenizer.json", "tokenizer_config.json"} <= listed
+    assert zoo.verified_folder("tiny-vlm-test", tmp_path) == target
+    (target / "extra.bin").write_bytes(b"0")
+    with pytest.raises(zoo.ZooIntegrityError, match="does not list: extra.bin"):
+        zoo.verified_folder("tiny-vlm-test", tmp_path)
+    (target / "extra.bin").unlink()
+    config = json.loads((target / "config.json").read_text())
+    (target / "config.json").write_text(json.dumps({**config, "image_token_id": 0}))
+    with pytest.raises(zoo.ZooIntegrityError, match="config.json"):
+        zoo.verified_folder("tiny-vlm-test", tmp_path)
+
+
+def test_lora_only_in_the_foundation_experiment(pretrained) -> None:
+    report = json.loads(
+        beacon(
+            "inspect",
+            "experiment=full_foundation",
+            f"model.vlm.pretrained_path={pretrained / 'vlm'}",
+            f"model.vlm.vision_width={SHAPE['vision_width']}",
+            "json=true",
+        ).stdout
+    )
+    parts = report["vlm_trained_parts"]
+    assert parts["vision_tower"] == 0 and parts["language_model"] == 0 and parts["lora"] > 0
+    assert report["components"]["image_branch"]["name"] == "timm"
+
+
+def test_batched_greedy_answers_equal_one_at_a_time_decoding() -> None:
+    torch.manual_seed(0)
+    module = VLMPretraining({"image_size": 28, **SHAPE}, {"lr": 0.0, "weight_decay": 0.0, "warmup_steps": 0}).eval()
+    batch = {
+        "rgb": torch.randint(0, 255, (3, 4, 3, 28, 28), dtype=torch.uint8),
+        "depth": torch.rand(3, 4, 28, 28) + 0.5,
+        "intrinsics": torch.tensor([[14.0, 0, 14], [0, 14.0, 14], [0, 0, 1]]).expand(3, 4, 3, 3),
+        "cam_to_agent": torch.eye(4).expand(3, 4, 4, 4),
+    }
+    questions = ["point to the red chair", "what colour is the table ?", "how many lamp can you see ?"]
+    batched = module.generate(batch, questions, max_new_tokens=5)
+    eos = module.vlm.tokenizer.eos_token_id
+    for k, question in enumerate(questions):
+        ids = module.prompt(question)
+        one = {key: value[k : k + 1] for key, value in batch.items()}
+        for _ in range(5):
+            logits = module.logits(one, torch.tensor([ids]), torch.ones(1, len(ids), dtype=torch.long))
+            token = int(logits[0, -1].argmax())
+            if token == eos:
+                break
+            ids.append(token)
+        assert batched[k] == module.vlm.tokenizer.decode(ids[len(module.prompt(question)) :]), question
