@@ -50,10 +50,11 @@ demo: setup
 	$(PY) -m beacon.train -m experiment=full,full_referent_rgb hydra.sweep.dir=$(DEMO_DIR)
 	$(PY) -m beacon.report dir=$(DEMO_DIR)
 
-# Stage 0: pretrain the tiny foundation's image encoder from scratch and ship it into src/beacon/zoo/ (docs/foundation.md;
-# about 30 minutes on 2 cores, rendering its sets included).
+# Stage 0: pretrain the tiny foundation from scratch — the image encoder, then the VLM — and ship both into
+# src/beacon/zoo/ (docs/foundation.md; about 30 + 50 minutes on 2 cores, rendering their sets included).
 foundation: setup
 	$(PY) -m beacon.pretrain ship=tiny-image-encoder
+	$(PY) -m beacon.pretrain pretrain=vlm ship=tiny-vlm
 
 clean:
 	rm -rf runs multirun outputs .pytest_cache

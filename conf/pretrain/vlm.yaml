@@ -14,6 +14,9 @@ vlm:
   text_width: 256
   text_layers: 3
   heads: 4
+# Weight of the vision tower's dense objective beside the answers' loss: linear heads on its patches read the category
+# and colour of the furniture piece each patch shows (0 turns it off; beacon.foundation.vlm.VLMPretraining).
+dense_weight: 1.0
 train_set:           # 800 scenes × 6 poses = 4 800 observations, 8 questions each
   split: pretrain
   scenes: 800
@@ -25,7 +28,7 @@ optim:
   lr: 1.0e-3
   weight_decay: 0.01
   warmup_steps: 100
-  max_steps: 2800
+  max_steps: 1800
   batch_size: 16
 # Every N steps, exact match by kind on the test set's questions (the learning curve in metrics.json).
 curve_every_n_steps: 400

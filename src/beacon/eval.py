@@ -13,6 +13,7 @@ identical metrics. A Hydra app of ``paths``, ``data`` and ``baseline`` (conf/eva
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -43,6 +44,22 @@ USAGE = (
 )
 
 
+def _foundation_pointer(settings: dict, samples: list[dict], grid, out: Path) -> tuple:
+    """The pretrained tiny VLM as a zero-shot pointing model (beacon.foundation.pointer); its answers are written
+    to ``out/answers.jsonl`` (a JSONL that ``baseline=jsonl`` scores the same)."""
+    from beacon.baselines.scoring import from_predictor
+    from beacon.foundation.pointer import FoundationPointer
+
+    pointer = FoundationPointer(str(settings["path"]))
+    pred, extra = from_predictor(pointer, samples, grid, str(settings["mode"]))
+    out.mkdir(parents=True, exist_ok=True)
+    answers = zip(samples, pointer.answers, strict=True)
+    lines = [json.dumps({"sample_id": sample["sample_id"], "answer": answer}) for sample, answer in answers]
+    (out / "answers.jsonl").write_text("\n".join(lines) + "\n")
+    extra["baseline"] |= {"name": "foundation_vlm", "path": str(settings["path"])}
+    return pred, extra
+
+
 def evaluate_baseline(cfg: DictConfig) -> None:
     """``baseline=NAME``: score a reference predictor or a JSONL of external predictions like any model."""
     from beacon.baselines.scoring import predictions
@@ -55,11 +72,14 @@ def evaluate_baseline(cfg: DictConfig) -> None:
     grid = BEVGrid(dataset.grid["extent_m"], dataset.grid["cell_m"])
     samples = [dataset[i] for i in range(len(dataset))]
     train = open_split(cfg.data.root, "train").records() if name == "straight_ahead" else []
+    out = output_dir(cfg.out, Path(str(cfg.paths.runs_dir)) / "baselines" / name)
     try:
-        pred, extra = predictions(name, samples, grid, train, settings)
+        if name == "foundation_vlm":
+            pred, extra = _foundation_pointer(settings, samples, grid, out)
+        else:
+            pred, extra = predictions(name, samples, grid, train, settings)
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"beacon.eval: {error}") from None
-    out = output_dir(cfg.out, Path(str(cfg.paths.runs_dir)) / "baselines" / name)
     info = {
         **provenance({"baseline": name, **settings}, Path(str(cfg.data.root))),
         "baseline": name,

@@ -56,8 +56,9 @@ def _spec(node: DictConfig) -> SetSpec:
 
 
 def ship(export_dir: Path, name: str, zoo_dir: Path = zoo.ZOO_DIR) -> Path:
-    """Copy a run's exported folder (``encoder/``, ``vlm/``) into the zoo as ``name``, its card renamed. The new folder is complete
-    before it replaces a previous one (a crash leaves the old folder or the new one, never half of either)."""
+    """Copy a run's exported folder (``encoder/``, ``vlm/``) into the zoo as ``name``, its card renamed. The new
+    folder is complete before it replaces a previous one (a crash leaves the old folder or the new one, never half of
+    either)."""
     target, staging, old = zoo_dir / name, zoo_dir / f".{name}.staging", zoo_dir / f".{name}.old"
     for leftover in (staging, old):
         shutil.rmtree(leftover, ignore_errors=True)
@@ -147,7 +148,7 @@ def vlm_task(cfg: DictConfig, cache: Path) -> Task:
     views = {name: grounded_views.load_or_render(s, cache, int(cfg.workers)) for name, s in specs.items()}
     train_qa = question_set(views["train"], int(spec.turns), int(cfg.seed))
     test_qa = [qa for turns in question_set(views["test"], int(spec.test_turns), int(cfg.seed) + 1) for qa in turns]
-    module = VLMPretraining(OmegaConf.to_container(spec.vlm, resolve=True), _optim(cfg))
+    module = VLMPretraining(OmegaConf.to_container(spec.vlm, resolve=True), _optim(cfg), float(spec.dense_weight))
 
     def finish(export_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
         scores = {

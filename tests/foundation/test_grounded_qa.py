@@ -45,8 +45,8 @@ def _views(pieces: list[tuple[str, str, tuple[float, float], dict[int, tuple[int
 
 
 PIECES = [
-    ("chair", "red", (2.0, 0.0), {0: (2, 2)}),          # front, 2 m
-    ("table", "blue", (0.0, -3.2), {3: (4, 4)}),        # right, 3.2 m
+    ("chair", "red", (2.0, 0.0), {0: (2, 2)}),  # front, 2 m
+    ("table", "blue", (0.0, -3.2), {3: (4, 4)}),  # right, 3.2 m
     ("chair", "black", (-1.0, 1.0), {1: (0, 6), 2: (6, 0)}),
 ]
 
@@ -118,3 +118,17 @@ def test_a_pointing_answer_is_scored_on_the_mask(answer, expected) -> None:
     qa = next(q for q in _all(views) if q.question == "point to the red chair")
     assert in_mask(views, qa, answer) == expected
     assert compact(point_answer(2, 0.414, 0.999)) == "2:[(0.41,0.99)]"
+
+
+def test_patch_labels_by_hand() -> None:
+    import torch
+
+    from beacon.foundation.vlm import patch_labels
+
+    instance = torch.full((1, 1, 4, 4), -1)
+    instance[0, 0, 1, 1] = 7  # the centre of the top-left 2 × 2 patch
+    instance[0, 0, 3, 3] = 9  # a piece the table does not hold
+    instance[0, 0, 1, 2:] = 7  # the top-right patch's centre (1, 3) too
+    table_instance, table_label = torch.tensor([[7, -1]]), torch.tensor([[3, -1]])
+    expected = torch.tensor([[[[4, 4], [0, 0]]]])  # label 3 + 1; no piece (−1 never matches the empty slot) -> 0
+    assert torch.equal(patch_labels(instance, table_instance, table_label, 2), expected)

@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from beacon import zoo
+from beacon.data import open_split
 from beacon.foundation.grounded_qa import KINDS
 from beacon.foundation.vlm import VLMPretraining
 from beacon.models.pos3d.mlp import MLPPositionEncoding3D
@@ -91,12 +92,12 @@ def test_a_shipped_vlm_folder_is_checked_file_by_file(pretrained, tmp_path) -> N
     assert {"config.json", "model.safetensors", "tokenizer.json", "tokenizer_config.json"} <= listed
     assert zoo.verified_folder("tiny-vlm-test", tmp_path) == target
     (target / "extra.bin").write_bytes(b"0")
-    with pytest.raises(zoo.ZooIntegrityError, match="does not list: extra.bin"):
+    with pytest.raises(zoo.ZooIntegrityError, match=r"does not list: extra\.bin"):
         zoo.verified_folder("tiny-vlm-test", tmp_path)
     (target / "extra.bin").unlink()
     config = json.loads((target / "config.json").read_text())
     (target / "config.json").write_text(json.dumps({**config, "image_token_id": 0}))
-    with pytest.raises(zoo.ZooIntegrityError, match="config.json"):
+    with pytest.raises(zoo.ZooIntegrityError, match=r"config\.json"):
         zoo.verified_folder("tiny-vlm-test", tmp_path)
 
 
@@ -137,3 +138,32 @@ def test_batched_greedy_answers_equal_one_at_a_time_decoding() -> None:
                 break
             ids.append(token)
         assert batched[k] == module.vlm.tokenizer.decode(ids[len(module.prompt(question)) :]), question
+
+
+@pytest.mark.parametrize("mode", ["all_views", "oracle_view"])
+def test_the_zero_shot_pointer_is_scored_like_its_own_answers_as_a_jsonl(pretrained, tiny_dataset, tmp_path, mode):
+    """baseline=foundation_vlm asks the VLM about every val sample and scores its points; its answers.jsonl, scored
+    as an external model's, gives the same metrics — the pointer goes through the protocol and nothing else."""
+    common = [f"data.root={tiny_dataset}", "split=val"]
+    beacon(
+        "eval",
+        "baseline=foundation_vlm",
+        f"baseline.path={pretrained / 'vlm'}",
+        f"baseline.mode={mode}",
+        *common,
+        f"out={tmp_path / 'pointer'}",
+    )
+    answers = (tmp_path / "pointer" / "answers.jsonl").read_text().splitlines()
+    assert len(answers) == len(open_split(tiny_dataset, "val"))
+    beacon(
+        "eval",
+        "baseline=jsonl",
+        f"baseline.path={tmp_path / 'pointer' / 'answers.jsonl'}",
+        *common,
+        f"out={tmp_path / 'jsonl'}",
+    )
+    pointer, jsonl = (json.loads((tmp_path / name / "metrics.json").read_text()) for name in ("pointer", "jsonl"))
+    assert pointer["baseline"]["mode"] == mode and pointer["baseline"]["name"] == "foundation_vlm"
+    if mode == "all_views":  # an oracle_view answer naming a view it was not shown is discarded; a JSONL keeps it
+        assert pointer["val"] == jsonl["val"]
+    assert 0 <= pointer["val"]["geo_acc@1.0"] <= 100

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from beacon.baselines.answer_parser import parse_answer
-from beacon.baselines.image_space import MISS_XY, ImagePoint, points_to_xy
+from beacon.baselines.image_space import MISS_XY, ImagePoint, ImagePointPredictor, points_to_xy, run_predictor
 from beacon.baselines.visible_floor_oracle import visible_floor_oracle
 from beacon.geometry import BEVGrid
 from beacon.metrics.chance import median_train_distance, random_traversable_point, straight_ahead_points
@@ -59,8 +59,9 @@ def read_jsonl(path: str | Path) -> tuple[dict[str, dict], int]:
     return records, unreadable
 
 
-def _image_points(record: dict) -> list[ImagePoint] | None:
-    """The record's image points, [] when it has none usable, None when it is a BEV record."""
+def image_points(record: dict) -> list[ImagePoint] | None:
+    """The record's image points (a JSONL line's form, above), [] when it has none usable, None when it is a BEV
+    record."""
     if "pred_xy" in record:
         return None
     answer = record.get("answer")
@@ -98,6 +99,16 @@ def predictions(
     raise ValueError(f"unknown baseline {name!r}; available: {', '.join(NAMES)}")
 
 
+def from_predictor(
+    predictor: ImagePointPredictor, samples: list[dict], grid: BEVGrid, mode: str
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Predicted points (N, 2) of an image-space pointing model under ``mode`` (all_views / oracle_view), and the
+    extra metrics.json block: the mode, the samples without a usable point, and the best-point diagnostic."""
+    candidates = run_predictor(predictor, samples, mode)
+    first, best, missing = points_to_xy(candidates, samples, grid)
+    return first, {"baseline": {"mode": mode, "missing": missing, "best_point": _summaries(best, samples, grid)}}
+
+
 def _from_jsonl(samples: list[dict], grid: BEVGrid, options: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any]]:
     path = options.get("path")
     if not path:
@@ -111,7 +122,7 @@ def _from_jsonl(samples: list[dict], grid: BEVGrid, options: dict[str, Any]) -> 
         if record is None:
             missing += 1
             continue
-        points = _image_points(record)
+        points = image_points(record)
         if points is None:
             try:
                 pred[k] = [float(v) for v in record["pred_xy"]][:2]

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beacon.baselines.scoring import image_points
 from beacon.data.stage1 import direction_bin
 from beacon.foundation.grounded_views import CATEGORY_NAMES, COLOUR_NAMES, GroundedViews
 from beacon.geometry import VIEW_NAMES
@@ -151,16 +152,11 @@ def question_set(views: GroundedViews, turns: int, seed: int) -> list[list[QA]]:
 def in_mask(views: GroundedViews, qa: QA, answer: str) -> tuple[bool, bool]:
     """Whether a decoded pointing ``answer`` names the right view, and whether its point lies on the piece's
     mask there (any view's mask of the piece counts: the question names the piece, not a view)."""
-    from beacon.baselines.answer_parser import parse_answer
-
-    text = compact(answer)
-    match = re.match(r"(\d):", text)
-    parsed = parse_answer(text[match.end() :] if match else "")
-    if match is None or not parsed.ok or int(match.group(1)) >= views.instance.shape[1]:
+    points = image_points({"answer": compact(answer)})
+    if not points or points[0].view >= views.instance.shape[1]:
         return False, False
-    view = int(match.group(1))
-    u, v = parsed.points[0]
+    first = points[0]
     height, width = views.instance.shape[2:4]
-    row, col = min(int(v * height), height - 1), min(int(u * width), width - 1)
+    row, col = min(int(first.v * height), height - 1), min(int(first.u * width), width - 1)
     instance = views.object_instance[qa.index, qa.slot]
-    return view == qa.view, bool(views.instance[qa.index, view, row, col] == instance)
+    return first.view == qa.view, bool(views.instance[qa.index, first.view, row, col] == instance)

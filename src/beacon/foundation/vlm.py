@@ -23,21 +23,23 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from rich.progress import track
-from torch.utils.data import DataLoader, Dataset
+from torch import nn
+from torch.utils.data import Dataset
 
 from beacon.foundation.curve import Curve
 from beacon.foundation.grounded_qa import ANSWER, KINDS, QA, QUESTION, WORDS, in_mask
-from beacon.foundation.grounded_views import GroundedViews
+from beacon.foundation.grounded_views import CATEGORY_NAMES, COLOUR_NAMES, GroundedViews
 from beacon.lit.schedule import warmup_cosine
 from beacon.models.pos3d.none import NoPositionEncoding3D
-from beacon.models.vlm.ego_aligned import IGNORE_INDEX
+from beacon.models.vlm.ego_aligned import IGNORE_INDEX, EgoAlignedVLM
 from beacon.models.vlm.tiny import TinyVLM
 
 
 class Conversations(Dataset):
     """Conversations (lists of :class:`QA` about one observation; empty ones are left out), each with its
     observation of ``views``: rgb uint8 (V, 3, H, W), depth float32 (V, H, W), intrinsics (V, 3, 3), cam_to_agent
-    (V, 4, 4), and ``qa``."""
+    (V, 4, 4), instance (V, H, W), the furniture table's table_instance, table_category, table_colour (S,)
+    (−1 empty), and ``qa``."""
 
     def __init__(self, views: GroundedViews, conversations: list[list[QA]]) -> None:
         self.views, self.conversations = views, [turns for turns in conversations if turns]
@@ -53,30 +55,95 @@ class Conversations(Dataset):
             "depth": torch.from_numpy(self.views.depth[observation].astype(np.float32)),
             "intrinsics": torch.from_numpy(self.views.intrinsics[observation]),
             "cam_to_agent": torch.from_numpy(self.views.cam_to_agent[observation]),
+            "instance": torch.from_numpy(self.views.instance[observation].astype(np.int64)),
+            "table_instance": torch.from_numpy(self.views.object_instance[observation].astype(np.int64)),
+            "table_category": torch.from_numpy(self.views.category[observation].astype(np.int64)),
+            "table_colour": torch.from_numpy(self.views.colour[observation].astype(np.int64)),
             "qa": turns,
         }
 
 
 def collate(items: list[dict[str, Any]]) -> dict[str, Any]:
-    out = {key: torch.stack([item[key] for item in items]) for key in ("rgb", "depth", "intrinsics", "cam_to_agent")}
+    out = {key: torch.stack([item[key] for item in items]) for key in items[0] if key != "qa"}
     out["qa"] = [item["qa"] for item in items]
     return out
 
 
-class VLMPretraining(L.LightningModule):
-    """The tiny VLM (``vlm``: TinyVLM's shape arguments) and its language-modelling loss on grounded answers."""
+def prompt_ids(vlm: EgoAlignedVLM, question: str) -> list[int]:
+    """The ids of a single-turn prompt: the views, ``question :`` and the question, ``answer :``."""
+    return vlm.views_prefix + vlm._words(QUESTION) + vlm._words(question) + vlm._words(ANSWER)
 
-    def __init__(self, vlm: dict[str, Any], optim: dict[str, Any]) -> None:
+
+def next_token_logits(
+    vlm: EgoAlignedVLM, batch: dict[str, Any], input_ids: torch.Tensor, attention_mask: torch.Tensor
+) -> torch.Tensor:
+    """(B, T, vocabulary) next-token logits of prompt ids (B, T) over the batch's views."""
+    embeddings = vlm.embed(batch, input_ids)
+    hidden = vlm.model.model.language_model(inputs_embeds=embeddings, attention_mask=attention_mask).last_hidden_state
+    return vlm.model.lm_head(hidden)
+
+
+@torch.no_grad()
+def generate(vlm: EgoAlignedVLM, batch: dict[str, Any], questions: list[str], max_new_tokens: int = 16) -> list[str]:
+    """Greedy answers to one question per observation of ``batch`` (the layout of docs/geometry.md), decoded up to
+    ``</s>``; the prompts are right-padded, so each row's earlier positions never see another row's padding."""
+    prompts = [prompt_ids(vlm, q) for q in questions]
+    device = batch["depth"].device
+    lengths = torch.tensor([len(p) for p in prompts])
+    width, pad, eos = int(lengths.max()) + max_new_tokens, vlm.tokenizer.pad_token_id, vlm.tokenizer.eos_token_id
+    ids = torch.tensor([p + [pad] * (width - len(p)) for p in prompts], device=device)
+    mask = (torch.arange(width)[None] < lengths[:, None]).long().to(device)
+    embeddings = vlm.embed(batch, ids)
+    table = vlm.model.get_input_embeddings()
+    rows, done = torch.arange(len(prompts)), torch.zeros(len(prompts), dtype=torch.bool)
+    answers: list[list[int]] = [[] for _ in prompts]
+    for _ in range(max_new_tokens):
+        hidden = vlm.model.model.language_model(inputs_embeds=embeddings, attention_mask=mask).last_hidden_state
+        token = vlm.model.lm_head(hidden[rows, lengths - 1]).argmax(-1).cpu()
+        for k in rows[~done].tolist():
+            if int(token[k]) == eos or int(lengths[k]) == width:
+                done[k] = True
+                continue
+            answers[k].append(int(token[k]))
+            embeddings[k, lengths[k]] = table(token[k : k + 1].to(device))[0]
+            mask[k, lengths[k]] = 1
+            lengths[k] += 1
+        if done.all():
+            break
+    return [vlm.tokenizer.decode(a) for a in answers]
+
+
+def patch_labels(instance: torch.Tensor, table_instance: torch.Tensor, table_label: torch.Tensor, patch: int):
+    """Per patch of the vision tower, the label of the furniture piece its centre pixel shows, + 1, or 0 when that
+    pixel shows no piece of the table: instance (B, V, H, W), table_instance and table_label (B, S) -> (B, V, h, w)."""
+    centre = instance[..., patch // 2 :: patch, patch // 2 :: patch]
+    match = (centre[..., None] == table_instance[:, None, None, None, :]) & (table_instance >= 0)[:, None, None, None]
+    slot = match.long().argmax(-1)
+    label = torch.gather(table_label[:, None, None, None, :].expand(*slot.shape, -1), -1, slot[..., None])[..., 0]
+    return torch.where(match.any(-1), label + 1, torch.zeros_like(label))
+
+
+class VLMPretraining(L.LightningModule):
+    """The tiny VLM (``vlm``: TinyVLM's shape arguments) and its language-modelling loss on grounded answers, plus
+    ``dense_weight`` × the cross-entropy of two linear heads on the vision tower's patches that read the category
+    and the colour of the furniture piece each patch shows (what the vision tower of a real VLM brings from its own
+    pretraining; the heads are not exported)."""
+
+    def __init__(self, vlm: dict[str, Any], optim: dict[str, Any], dense_weight: float = 0.0) -> None:
         super().__init__()
         self.save_hyperparameters()
         self.vlm = TinyVLM(NoPositionEncoding3D(), **vlm, lora_rank=0, extra_words=WORDS, train_base=True)
         self.optim = optim
+        self.dense_weight = dense_weight
+        width = int(vlm["vision_width"])
+        self.dense_heads = nn.ModuleDict(
+            {"category": nn.Linear(width, len(CATEGORY_NAMES) + 1), "colour": nn.Linear(width, len(COLOUR_NAMES) + 1)}
+        )
         self._question, self._answer = self.vlm._words(QUESTION), self.vlm._words(ANSWER)
 
     # ---- sequences -----------------------------------------------------------------------------------------
     def prompt(self, question: str) -> list[int]:
-        """The ids of a single-turn prompt: the views, the question, ``answer :``."""
-        return self.vlm.views_prefix + self._question + self.vlm._words(question) + self._answer
+        return prompt_ids(self.vlm, question)
 
     def sequences(self, conversations: list[list[QA]]) -> dict[str, torch.Tensor]:
         """input_ids, attention_mask and labels (B, T), right-padded: each row the views and its questions in turn,
@@ -99,23 +166,40 @@ class VLMPretraining(L.LightningModule):
         }
 
     def logits(self, batch: dict[str, Any], input_ids: torch.Tensor, attention_mask: torch.Tensor) -> torch.Tensor:
-        """(B, T, vocabulary) next-token logits of prompt ids over the batch's views."""
-        embeddings = self.vlm.embed(batch, input_ids)
-        hidden = self.vlm.model.model.language_model(
-            inputs_embeds=embeddings, attention_mask=attention_mask
-        ).last_hidden_state
-        return self.vlm.model.lm_head(hidden)
+        return next_token_logits(self.vlm, batch, input_ids, attention_mask)
 
-    def loss(self, batch: dict[str, Any]) -> torch.Tensor:
+    def dense_loss(self, batch: dict[str, Any], patches: torch.Tensor) -> torch.Tensor:
+        """The heads' cross-entropy on the patches (B·V, P, C) of the batch's views."""
+        patch = self.vlm.model.config.vision_config.patch_size[0]
+        if batch["instance"].shape[-1] != self.vlm.model.config.vision_config.image_size[0]:
+            raise ValueError("dense_weight > 0 needs views of the vision tower's image size (the patches' labels)")
+        loss = patches.new_zeros(())
+        for task, head in self.dense_heads.items():
+            target = patch_labels(batch["instance"], batch["table_instance"], batch[f"table_{task}"], patch)
+            loss = loss + F.cross_entropy(head(patches).flatten(0, 1), target.flatten())
+        return loss
+
+    def losses(self, batch: dict[str, Any]) -> dict[str, torch.Tensor]:
+        """``lm``: the language-modelling loss on the answers; ``dense``: the patch heads' (0 when unweighted)."""
         tokens = {k: v.to(self.device) for k, v in self.sequences(batch["qa"]).items()}
-        logits = self.logits(batch, tokens["input_ids"], tokens["attention_mask"])
-        return F.cross_entropy(
-            logits[:, :-1].flatten(0, 1), tokens["labels"][:, 1:].flatten(), ignore_index=IGNORE_INDEX
-        )
+        patches = self.vlm.vision_patches(batch["rgb"])
+        embeddings = self.vlm.embed(batch, tokens["input_ids"], patches)
+        hidden = self.vlm.model.model.language_model(
+            inputs_embeds=embeddings, attention_mask=tokens["attention_mask"]
+        ).last_hidden_state
+        logits = self.vlm.model.lm_head(hidden)
+        lm = F.cross_entropy(logits[:, :-1].flatten(0, 1), tokens["labels"][:, 1:].flatten(), ignore_index=IGNORE_INDEX)
+        dense = self.dense_loss(batch, patches) if self.dense_weight > 0 else lm.new_zeros(())
+        return {"lm": lm, "dense": dense}
 
     def training_step(self, batch: dict[str, Any], batch_index: int) -> torch.Tensor:
-        loss = self.loss(batch)
+        parts = self.losses(batch)
+        loss = parts["lm"] + self.dense_weight * parts["dense"]
+        if not torch.isfinite(loss):
+            raise FloatingPointError(f"pretraining loss is {float(loss)} at step {self.global_step}")
         self.log("pretrain/loss", loss, prog_bar=True, batch_size=len(batch["qa"]))
+        for name, value in parts.items():
+            self.log(f"pretrain/{name}_loss", value, batch_size=len(batch["qa"]))
         return loss
 
     def configure_optimizers(self):
@@ -126,31 +210,8 @@ class VLMPretraining(L.LightningModule):
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
 
     # ---- answering -----------------------------------------------------------------------------------------
-    @torch.no_grad()
     def generate(self, batch: dict[str, Any], questions: list[str], max_new_tokens: int = 16) -> list[str]:
-        """Greedy answers to one question per observation of ``batch``, decoded up to ``</s>``."""
-        prompts = [self.prompt(q) for q in questions]
-        lengths = torch.tensor([len(p) for p in prompts])
-        width, pad, eos = int(lengths.max()) + max_new_tokens, self.vlm.tokenizer.pad_token_id, self.vlm.tokenizer.eos_token_id
-        ids = torch.tensor([p + [pad] * (width - len(p)) for p in prompts], device=self.device)
-        mask = (torch.arange(width)[None] < lengths[:, None]).long().to(self.device)
-        embeddings = self.vlm.embed(batch, ids)
-        table = self.vlm.model.get_input_embeddings()
-        rows, done, answers = torch.arange(len(prompts)), torch.zeros(len(prompts), dtype=torch.bool), [[] for _ in prompts]
-        for _ in range(max_new_tokens):
-            hidden = self.vlm.model.model.language_model(inputs_embeds=embeddings, attention_mask=mask).last_hidden_state
-            token = self.vlm.model.lm_head(hidden[rows, lengths - 1]).argmax(-1).cpu()
-            for k in rows[~done].tolist():
-                if int(token[k]) == eos:
-                    done[k] = True
-                    continue
-                answers[k].append(int(token[k]))
-                embeddings[k, lengths[k]] = table(token[k : k + 1].to(self.device))[0]
-                mask[k, lengths[k]] = 1
-                lengths[k] += 1
-            if done.all():
-                break
-        return [self.vlm.tokenizer.decode(a) for a in answers]
+        return generate(self.vlm, batch, questions, max_new_tokens)
 
     @torch.no_grad()
     def exact_match(self, views: GroundedViews, qas: list[QA], batch_size: int = 32) -> dict[str, float]:
@@ -205,9 +266,7 @@ def majority(qas: list[QA]) -> dict[str, float]:
     by_kind: dict[str, list[str]] = defaultdict(list)
     for qa in qas:
         by_kind[qa.kind].append(qa.answer)
-    return {
-        kind: max(answers.count(a) for a in set(answers)) / len(answers) for kind, answers in by_kind.items()
-    }
+    return {kind: max(answers.count(a) for a in set(answers)) / len(answers) for kind, answers in by_kind.items()}
 
 
 class QACurve(Curve):
@@ -219,5 +278,3 @@ class QACurve(Curve):
 
     def measure(self, module: VLMPretraining) -> dict[str, float]:
         return module.exact_match(self.views, self.qas)
-
-

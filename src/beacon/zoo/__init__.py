@@ -1,8 +1,9 @@
 """The shipped pretrained foundation: one folder per model under ``src/beacon/zoo/`` (docs/foundation.md).
 
-Each folder holds weights as safetensors only (never a pickle) beside their JSON configs, ``card.json`` (the command and commit that built it, the data it saw,
-its metrics and the sha256 and size of every file) and ``README.md``, the same card for people. A file is handed
-out only after its size and sha256 match the card; a truncated, altered or unlisted file is refused, named.
+Each folder holds weights as safetensors only (never a pickle) beside their JSON configs, ``card.json`` (the command
+and commit that built it, the data it saw, its metrics and the sha256 and size of every file) and ``README.md``, the
+same card for people. A file is handed out only after its size and sha256 match the card; a truncated, altered or
+unlisted file is refused, named.
 """
 
 from __future__ import annotations

@@ -109,7 +109,6 @@ class EgoAlignedVLM(nn.Module):
         """Parameters that train, by part: ``lora``, ``projector``, ``vision_tower``, ``language_model`` (its own
         weights and the output head), ``new_token_rows`` (the embedding rows of the added tokens, when the rest of
         the embedding is frozen)."""
-        inner = self.model.model
         embeddings = self.model.get_input_embeddings().weight
         parts = dict.fromkeys(("lora", "projector", "vision_tower", "language_model", "new_token_rows"), 0)
         for name, parameter in self.model.named_parameters():
@@ -190,18 +189,29 @@ class EgoAlignedVLM(nn.Module):
         return out
 
     # ---- forward -------------------------------------------------------------------------------------------
-    def image_features(
-        self, rgb: torch.Tensor, depth: torch.Tensor, intrinsics: torch.Tensor, cam_to_agent: torch.Tensor
-    ) -> torch.Tensor:
-        """rgb uint8 (B, V, 3, H, W) and depth (B, V, H, W) -> image tokens (B, V·n, D)."""
+    def vision_patches(self, rgb: torch.Tensor) -> torch.Tensor:
+        """rgb uint8 (B, V, 3, H, W) -> the vision tower's patch features (B·V, P, C), CLS dropped."""
         inner = self.model.model
-        batch, views = rgb.shape[:2]
         pixels = rgb.flatten(0, 1).float() / 255.0
         size = self.model.config.vision_config.image_size
         if tuple(pixels.shape[-2:]) != tuple(size):
             pixels = nn.functional.interpolate(pixels, size=tuple(size), mode="bilinear", align_corners=False)
         pixels = ((pixels - self.mean) / self.std).to(inner.vision_tower.dtype)
-        patches = inner.vision_tower(pixel_values=pixels).last_hidden_state[:, 1:]  # drop CLS: (B·V, P, C)
+        return inner.vision_tower(pixel_values=pixels).last_hidden_state[:, 1:]
+
+    def image_features(
+        self,
+        rgb: torch.Tensor,
+        depth: torch.Tensor,
+        intrinsics: torch.Tensor,
+        cam_to_agent: torch.Tensor,
+        patches: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """rgb uint8 (B, V, 3, H, W) and depth (B, V, H, W) -> image tokens (B, V·n, D); ``patches``: the vision
+        tower's features of ``rgb`` when the caller has them already."""
+        inner = self.model.model
+        batch, views = rgb.shape[:2]
+        patches = self.vision_patches(rgb) if patches is None else patches
         xyz, valid = patch_positions(depth, intrinsics, cam_to_agent, self.patch_grid)
         patches = self.pos3d(patches, xyz.to(patches.dtype), valid)
         grid = patches.reshape(batch * views, *self.patch_grid, -1)
@@ -209,10 +219,11 @@ class EgoAlignedVLM(nn.Module):
         tokens = inner.multi_modal_projector(shuffled.reshape(batch * views, -1, shuffled.shape[-1]))
         return tokens.reshape(batch, views * tokens.shape[1], -1)
 
-    def embed(self, batch: dict, input_ids: torch.Tensor) -> torch.Tensor:
-        """Input embeddings (B, T, D) of prompt ids (B, T) whose image placeholders hold the batch's image tokens."""
+    def embed(self, batch: dict, input_ids: torch.Tensor, patches: torch.Tensor | None = None) -> torch.Tensor:
+        """Input embeddings (B, T, D) of prompt ids (B, T) whose image placeholders hold the batch's image tokens
+        (``patches``: :meth:`vision_patches` of the batch, when the caller has them)."""
         embeddings = self.model.get_input_embeddings()(input_ids)
-        images = self.image_features(batch["rgb"], batch["depth"], batch["intrinsics"], batch["cam_to_agent"])
+        images = self.image_features(batch["rgb"], batch["depth"], batch["intrinsics"], batch["cam_to_agent"], patches)
         image_slots = (input_ids == self.image_token_id)[..., None]
         return embeddings.masked_scatter(image_slots, images.to(embeddings.dtype))
 

@@ -3,8 +3,9 @@
 Works with InternVL3-1B/2B-hf or InternVL2_5-2B-MPO-hf, and with InternVL2-2B once converted by transformers'
 ``convert_internvl_weights_to_hf.py`` (docs/architecture.md says how). Never a hub download (``local_files_only``),
 never ``trust_remote_code``. ``pretrained_path`` may also name a folder of the shipped foundation (``tiny-vlm``,
-src/beacon/zoo/), whose files are checked against its card before loading. The paper's setting: LoRA r16 / α256 / p0.05 on the language model, the projector,
-E3D and the [NAV] embedding trained; the vision tower and the language model's own weights frozen.
+src/beacon/zoo/), whose files are checked against its card before loading. The paper's setting: LoRA r16 / α256 /
+p0.05 on the language model, the projector, E3D and the [NAV] embedding trained; the vision tower and the language
+model's own weights frozen.
 """
 
 from __future__ import annotations
@@ -41,7 +42,11 @@ class InternVLHF(EgoAlignedVLM):
     ) -> None:
         from transformers import AutoTokenizer, InternVLForConditionalGeneration
 
-        folder = zoo.verified_folder(pretrained_path) if zoo.is_entry(pretrained_path) else Path(pretrained_path).expanduser()
+        folder = (
+            zoo.verified_folder(pretrained_path)
+            if zoo.is_entry(pretrained_path)
+            else Path(pretrained_path).expanduser()
+        )
         if not (folder / "config.json").is_file():
             raise FileNotFoundError(
                 f"vlm.pretrained_path={pretrained_path!r} is not a local model folder with a "
