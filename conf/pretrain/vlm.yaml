@@ -24,6 +24,7 @@ train_set:           # 800 scenes × 6 poses = 4 800 observations, 8 questions e
   seed: ${seed}
   image_size: ${data.image_size}
 turns: 8
+caption_first: true   # each conversation opens with a caption of every view ("describe the views")
 optim:
   lr: 1.0e-3
   weight_decay: 0.01

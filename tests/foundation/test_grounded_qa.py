@@ -5,7 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from beacon.foundation.grounded_qa import KINDS, QA, WORDS, compact, in_mask, point_answer, question_set, questions
+from beacon.foundation.grounded_qa import (
+    DRAWN,
+    QA,
+    WORDS,
+    caption,
+    compact,
+    in_mask,
+    point_answer,
+    question_set,
+    questions,
+)
 from beacon.foundation.grounded_views import CATEGORY_NAMES, COLOUR_NAMES, SLOTS, GroundedViews, mask_point
 from beacon.models.vlm.tokenizer import build_tokenizer
 
@@ -72,6 +82,15 @@ def test_the_answers_by_hand() -> None:
     assert asked.get("what does the back view show ?", "black chair") == "black chair"
 
 
+def test_the_caption_names_what_each_view_shows_and_opens_a_conversation() -> None:
+    views = _views(PIECES)
+    expected = "front : red chair . left : black chair . back : black chair . right : blue table"
+    assert caption(views, 0).answer == expected
+    first = questions(views, 0, np.random.default_rng(0), turns=3, caption_first=True)
+    assert first[0] == caption(views, 0) and len(first) == 3 and first[1].kind != "caption"
+    assert all(qa.kind != "caption" for qa in _all(views))
+
+
 def test_a_name_two_pieces_share_is_never_asked_about() -> None:
     views = _views([*PIECES, ("chair", "red", (1.0, 1.0), {2: (2, 4)})])
     named = [qa for qa in _all(views) if qa.kind in ("point", "view", "where", "nearer")]
@@ -87,7 +106,7 @@ def test_question_sets_are_deterministic_and_every_word_is_known() -> None:
         kinds.add(qa.kind)
         ids = tokenizer(f"{qa.question} {qa.answer}", add_special_tokens=False)["input_ids"]
         assert tokenizer.unk_token_id not in ids, (qa.question, qa.answer)
-    assert kinds == set(KINDS)
+    assert kinds == set(DRAWN)
 
 
 def test_the_mask_point_lies_on_the_mask_even_when_the_centroid_does_not() -> None:

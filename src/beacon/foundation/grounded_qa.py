@@ -3,7 +3,8 @@
 Made from the furniture table of :mod:`beacon.foundation.grounded_views`: what InternVL's pretraining data teaches
 a VLM, about this world — naming objects (their colour, their category, which view shows them, what a view shows),
 pointing to a named object in image space, where a named object lies around the agent (a 45° direction bin and the
-range to half a metre), counting, and which of two objects is nearer. Nothing of the navigation targets or the
+range to half a metre), counting, which of two objects is nearer, and a caption of every view (what opens a
+conversation, as captioning comes first in a VLM's pretraining). Nothing of the navigation targets or the
 Stage-1 answers. A name ("the red chair") is only asked about when no other visible piece has it.
 
 Answers are words of the tokenizer: a pointing answer is ``"2 : [ ( 0.41 , 0.62 ) ]"`` (the view index and the
@@ -23,7 +24,9 @@ from beacon.data.stage1 import direction_bin
 from beacon.foundation.grounded_views import CATEGORY_NAMES, COLOUR_NAMES, GroundedViews
 from beacon.geometry import VIEW_NAMES
 
-KINDS = ("point", "view", "colour", "category", "where", "count", "nearer", "describe")
+KINDS = ("point", "view", "colour", "category", "where", "count", "nearer", "describe", "caption")
+DRAWN = KINDS[:-1]  # the kinds drawn at random; a caption of every view opens a conversation when asked for
+CAPTIONED = 4  # pieces a caption names per view, the most visible first
 TEMPLATES = {
     "point": "point to the {name}",
     "view": "which view shows the {name} ?",
@@ -33,6 +36,7 @@ TEMPLATES = {
     "count": "how many {category} can you see ?",
     "nearer": "is the {name} nearer than the {other} ?",
     "describe": "what does the {view} view show ?",
+    "caption": "describe the views",
 }
 QUESTION, ANSWER = "question :", "answer :"
 #: Words the questions and answers use beyond the procedural vocabulary (the tokenizer needs them).
@@ -77,18 +81,33 @@ def _name(views: GroundedViews, index: int, slot: int) -> str:
     return f"{COLOUR_NAMES[views.colour[index, slot]]} {CATEGORY_NAMES[views.category[index, slot]]}"
 
 
-def questions(views: GroundedViews, index: int, rng: np.random.Generator, turns: int) -> list[QA]:
-    """Up to ``turns`` questions about observation ``index`` (kinds drawn uniformly among those it allows)."""
+def caption(views: GroundedViews, index: int) -> QA:
+    """``describe the views`` -> ``"front : red chair , blue table . left : nothing . back : … . right : …"``."""
+    parts = []
+    for view, name in enumerate(VIEW_NAMES):
+        shown = sorted(
+            (s for s in views.objects(index) if views.pixels[index, s, view] > 0),
+            key=lambda s: -views.pixels[index, s, view],
+        )
+        parts.append(f"{name} : " + (" , ".join(_name(views, index, s) for s in shown[:CAPTIONED]) or "nothing"))
+    return QA(index, "caption", TEMPLATES["caption"], " . ".join(parts))
+
+
+def questions(
+    views: GroundedViews, index: int, rng: np.random.Generator, turns: int, caption_first: bool = False
+) -> list[QA]:
+    """Up to ``turns`` questions about observation ``index`` (kinds drawn uniformly among those it allows), the
+    first of them the caption of every view when ``caption_first``."""
+    out: list[QA] = [caption(views, index)] if caption_first and turns else []
     slots = views.objects(index)
     names = [_name(views, index, s) for s in slots]
     unique = [s for s, n in zip(slots, names, strict=True) if names.count(n) == 1]
     categories = [int(views.category[index, s]) for s in slots]
     colours = [int(views.colour[index, s]) for s in slots]
-    out: list[QA] = []
     for _ in range(turns * 4):
         if len(out) == turns:
             break
-        kind = KINDS[rng.integers(len(KINDS))]
+        kind = DRAWN[rng.integers(len(DRAWN))]
         qa = _one(views, index, kind, rng, unique, slots, categories, colours)
         if qa is not None and all(qa.question != other.question for other in out):
             out.append(qa)
@@ -143,10 +162,10 @@ def _one(views, index, kind, rng, unique, slots, categories, colours) -> QA | No
     return QA(index, kind, TEMPLATES[kind].format(view=VIEW_NAMES[view]), answer)
 
 
-def question_set(views: GroundedViews, turns: int, seed: int) -> list[list[QA]]:
-    """``turns`` questions for every observation of ``views``, deterministic from ``seed``."""
+def question_set(views: GroundedViews, turns: int, seed: int, caption_first: bool = False) -> list[list[QA]]:
+    """``turns`` questions for every observation of ``views``, deterministic from ``seed`` (:func:`questions`)."""
     rng = np.random.default_rng(seed)
-    return [questions(views, index, rng, turns) for index in range(len(views))]
+    return [questions(views, index, rng, turns, caption_first) for index in range(len(views))]
 
 
 def in_mask(views: GroundedViews, qa: QA, answer: str) -> tuple[bool, bool]:
