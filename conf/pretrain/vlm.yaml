@@ -24,12 +24,14 @@ train_set:           # 800 scenes × 6 poses = 4 800 observations, 8 questions e
   seed: ${seed}
   image_size: ${data.image_size}
 turns: 8
-caption_first: true   # each conversation opens with a caption of every view ("describe the views")
+# The share of conversations that open with a caption of every view ("describe the views"); the others start with a
+# question, as every prompt after pretraining does.
+caption_share: 0.5
 optim:
   lr: 1.0e-3
   weight_decay: 0.01
   warmup_steps: 100
-  max_steps: 1800
+  max_steps: 1200
   batch_size: 16
 # Every N steps, exact match by kind on the test set's questions (the learning curve in metrics.json).
 curve_every_n_steps: 400

@@ -146,9 +146,9 @@ def vlm_task(cfg: DictConfig, cache: Path) -> Task:
     specs = {"train": _spec(spec.train_set), "test": _spec(spec.test_set)}
     _refuse_overlap(specs["train"], specs["test"], "the test set (pretrain.test_set)")
     views = {name: grounded_views.load_or_render(s, cache, int(cfg.workers)) for name, s in specs.items()}
-    caption_first = bool(spec.caption_first)
-    train_qa = question_set(views["train"], int(spec.turns), int(cfg.seed), caption_first)
-    test_sets = question_set(views["test"], int(spec.test_turns), int(cfg.seed) + 1, caption_first)
+    share = float(spec.caption_share)
+    train_qa = question_set(views["train"], int(spec.turns), int(cfg.seed), share)
+    test_sets = question_set(views["test"], int(spec.test_turns), int(cfg.seed) + 1, share)
     test_qa = [qa for turns in test_sets for qa in turns]
     module = VLMPretraining(OmegaConf.to_container(spec.vlm, resolve=True), _optim(cfg), float(spec.dense_weight))
 

@@ -100,6 +100,8 @@ def test_a_name_two_pieces_share_is_never_asked_about() -> None:
 def test_question_sets_are_deterministic_and_every_word_is_known() -> None:
     views = _views(PIECES)
     assert question_set(views, 8, 3) == question_set(views, 8, 3)
+    assert question_set(views, 8, 3, caption_share=1.0)[0][0] == caption(views, 0)
+    assert all(qa.kind != "caption" for qa in question_set(views, 8, 3)[0])
     tokenizer = build_tokenizer(extra_words=WORDS)
     kinds = set()
     for qa in _all(views, seed=1):

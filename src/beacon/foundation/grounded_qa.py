@@ -162,10 +162,11 @@ def _one(views, index, kind, rng, unique, slots, categories, colours) -> QA | No
     return QA(index, kind, TEMPLATES[kind].format(view=VIEW_NAMES[view]), answer)
 
 
-def question_set(views: GroundedViews, turns: int, seed: int, caption_first: bool = False) -> list[list[QA]]:
-    """``turns`` questions for every observation of ``views``, deterministic from ``seed`` (:func:`questions`)."""
+def question_set(views: GroundedViews, turns: int, seed: int, caption_share: float = 0.0) -> list[list[QA]]:
+    """``turns`` questions for every observation of ``views``, deterministic from ``seed`` (:func:`questions`); a
+    share ``caption_share`` of them (drawn at random) opens with the caption."""
     rng = np.random.default_rng(seed)
-    return [questions(views, index, rng, turns, caption_first) for index in range(len(views))]
+    return [questions(views, index, rng, turns, bool(rng.random() < caption_share)) for index in range(len(views))]
 
 
 def in_mask(views: GroundedViews, qa: QA, answer: str) -> tuple[bool, bool]:
