@@ -51,7 +51,7 @@ demo: setup
 	$(PY) -m beacon.report dir=$(DEMO_DIR)
 
 # Stage 0: pretrain the tiny foundation from scratch — the image encoder, then the VLM — and ship both into
-# src/beacon/zoo/ (docs/foundation.md; about 30 + 50 minutes on 2 cores, rendering their sets included).
+# src/beacon/zoo/ (docs/foundation.md; about 30 + 40 minutes on 2 cores, rendering their sets included).
 foundation: setup
 	$(PY) -m beacon.pretrain ship=tiny-image-encoder
 	$(PY) -m beacon.pretrain pretrain=vlm ship=tiny-vlm

@@ -116,6 +116,14 @@ def test_lora_only_in_the_foundation_experiment(pretrained) -> None:
     assert report["components"]["image_branch"]["name"] == "timm"
 
 
+def test_the_shipped_vlm_builds_the_foundation_experiment_with_lora_only() -> None:
+    """experiment=full_foundation as shipped: the zoo's tiny-vlm, checked against its card, frozen under LoRA."""
+    report = json.loads(beacon("inspect", "experiment=full_foundation", "json=true").stdout)
+    parts = report["vlm_trained_parts"]
+    assert parts["vision_tower"] == 0 and parts["language_model"] == 0 and parts["lora"] > 0
+    assert report["components"]["vlm"]["name"] == "internvl_hf" and report["components"]["vlm"]["frozen_params"] > 0
+
+
 def test_batched_greedy_answers_equal_one_at_a_time_decoding() -> None:
     torch.manual_seed(0)
     module = VLMPretraining({"image_size": 28, **SHAPE}, {"lr": 0.0, "weight_decay": 0.0, "warmup_steps": 0}).eval()
