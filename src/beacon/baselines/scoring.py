@@ -32,7 +32,8 @@ from beacon.metrics.navigation import per_sample
 
 _VIEW_PREFIX = re.compile(r"\s*(?:image\s*)?(\d)\s*:")  # "2: [(0.4, 0.6)]" in all-views answers
 REFERENCE = ("straight_ahead", "visible_floor_oracle", "random_traversable")
-NAMES = (*REFERENCE, "jsonl")
+POINTERS = ("foundation_vlm",)  # image-space models built above this layer (beacon.foundation), scored by beacon.eval
+NAMES = (*REFERENCE, "jsonl", *POINTERS)
 
 
 def _summaries(pred: np.ndarray, samples: list[dict], grid: BEVGrid) -> dict[str, dict[str, float]]:
@@ -96,6 +97,8 @@ def predictions(
         return first, {"baseline": {"name": name, "missing": missing}}
     if name == "jsonl":
         return _from_jsonl(samples, grid, options)
+    if name in POINTERS:
+        raise ValueError(f"baseline={name} asks a model: python -m beacon.eval baseline={name} scores it")
     raise ValueError(f"unknown baseline {name!r}; available: {', '.join(NAMES)}")
 
 
