@@ -69,9 +69,14 @@ def collate(items: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def question_ids(vlm: EgoAlignedVLM, question: str) -> list[int]:
+    """The ids of one question's turn up to its answer: ``question :``, the question, ``answer :``."""
+    return vlm._words(QUESTION) + vlm._words(question) + vlm._words(ANSWER)
+
+
 def prompt_ids(vlm: EgoAlignedVLM, question: str) -> list[int]:
-    """The ids of a single-turn prompt: the views, ``question :`` and the question, ``answer :``."""
-    return vlm.views_prefix + vlm._words(QUESTION) + vlm._words(question) + vlm._words(ANSWER)
+    """The ids of a single-turn prompt: the views, then :func:`question_ids`."""
+    return vlm.views_prefix + question_ids(vlm, question)
 
 
 def next_token_logits(
@@ -139,7 +144,6 @@ class VLMPretraining(L.LightningModule):
         self.dense_heads = nn.ModuleDict(
             {"category": nn.Linear(width, len(CATEGORY_NAMES) + 1), "colour": nn.Linear(width, len(COLOUR_NAMES) + 1)}
         )
-        self._question, self._answer = self.vlm._words(QUESTION), self.vlm._words(ANSWER)
 
     # ---- sequences -----------------------------------------------------------------------------------------
     def prompt(self, question: str) -> list[int]:
@@ -152,7 +156,7 @@ class VLMPretraining(L.LightningModule):
         for turns in conversations:
             ids, label = list(self.vlm.views_prefix), [IGNORE_INDEX] * len(self.vlm.views_prefix)
             for qa in turns:
-                question = self._question + self.vlm._words(qa.question) + self._answer
+                question = question_ids(self.vlm, qa.question)
                 answer = [*self.vlm._words(qa.answer), eos]
                 ids += question + answer
                 label += [IGNORE_INDEX] * len(question) + answer
