@@ -14,6 +14,9 @@ vlm:
   text_width: 256
   text_layers: 3
   heads: 4
+# Continued pretraining: start from the weights of a shipped tiny VLM (a zoo name, e.g. tiny-vlm) or of a run's vlm/
+# folder, of the architecture above; null starts from random weights.
+init_from: null
 # Weight of the vision tower's dense objective beside the answers' loss: linear heads on its patches read the category
 # and colour of the furniture piece each patch shows (0 turns it off; beacon.foundation.vlm.VLMPretraining).
 dense_weight: 1.0

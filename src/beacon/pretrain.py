@@ -156,6 +156,8 @@ def vlm_task(cfg: DictConfig, cache: Path) -> Task:
         float(spec.dense_weight),
         float(spec.dense_none_weight),
     )
+    if spec.init_from:
+        module.load_hf(_model_folder(str(spec.init_from)))
 
     def finish(export_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
         scores = {
@@ -181,6 +183,16 @@ def vlm_task(cfg: DictConfig, cache: Path) -> Task:
 
 
 TASKS = {"image_encoder": image_encoder_task, "vlm": vlm_task}
+
+
+def _model_folder(name: str) -> Path:
+    """A shipped foundation's folder (its files checked against its card) or a local folder."""
+    folder = zoo.verified_folder(name) if zoo.is_entry(name) else Path(name).expanduser()
+    if not (folder / "config.json").is_file():
+        raise FileNotFoundError(
+            f"pretrain.init_from={name!r} is neither a shipped foundation nor a folder with a config.json"
+        )
+    return folder
 
 
 def _optim(cfg: DictConfig) -> dict[str, Any]:

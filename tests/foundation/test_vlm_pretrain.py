@@ -198,3 +198,23 @@ def test_the_zero_shot_pointer_is_scored_like_its_own_answers_as_a_jsonl(pretrai
     if mode == "all_views":  # an oracle_view answer naming a view it was not shown is discarded; a JSONL keeps it
         assert pointer["val"] == jsonl["val"]
     assert 0 <= pointer["val"]["geo_acc@1.0"] <= 100
+
+
+def test_continued_pretraining_starts_from_the_saved_weights_and_refuses_another_architecture(tmp_path) -> None:
+    """pretrain.init_from: load_hf of a save_hf folder gives back every VLM weight exactly (not the fresh module's
+    own random ones); a folder of other shapes is refused by name, not loaded in part."""
+    torch.manual_seed(0)
+    saved = VLMPretraining({"image_size": 28, **SHAPE}, {})
+    saved.save_hf(tmp_path / "vlm")
+    torch.manual_seed(1)
+    fresh = VLMPretraining({"image_size": 28, **SHAPE}, {})
+    before = {k: v.clone() for k, v in fresh.vlm.model.state_dict().items()}
+    expected = saved.vlm.model.state_dict()
+    assert any(not torch.equal(before[k], expected[k]) for k in expected)
+    fresh.load_hf(tmp_path / "vlm")
+    loaded = fresh.vlm.model.state_dict()
+    assert loaded.keys() == expected.keys()
+    assert all(torch.equal(loaded[k], expected[k]) for k in expected)
+    wider = VLMPretraining({"image_size": 28, **SHAPE, "text_width": 64}, {})
+    with pytest.raises(ValueError, match="another architecture"):
+        wider.load_hf(tmp_path / "vlm")

@@ -295,6 +295,30 @@ class VLMPretraining(L.LightningModule):
         self.train(was_training)
         return {f"dense_{task}": float(torch.cat(h).float().mean()) for task, h in hits.items()}
 
+    def load_hf(self, folder: Path) -> None:
+        """Start from the VLM weights of a -hf folder that :meth:`save_hf` wrote (continued pretraining; the dense
+        heads keep their fresh initialisation). Refuses a folder of another architecture or vocabulary."""
+        from transformers import AutoTokenizer, InternVLForConditionalGeneration
+
+        tokenizer = AutoTokenizer.from_pretrained(folder, local_files_only=True, trust_remote_code=False)
+        if tokenizer.get_vocab() != self.vlm.tokenizer.get_vocab():
+            raise ValueError(
+                f"{folder}'s tokenizer has another vocabulary than this VLM's: not a beacon tiny VLM of it"
+            )
+        source = InternVLForConditionalGeneration.from_pretrained(folder, local_files_only=True).state_dict()
+        target = self.vlm.model.state_dict()
+        mismatched = sorted(
+            k
+            for k in source.keys() | target.keys()
+            if k not in source or k not in target or source[k].shape != target[k].shape
+        )
+        if mismatched:
+            raise ValueError(
+                f"{folder} has another architecture than pretrain.vlm ({len(mismatched)} tensors differ, e.g. "
+                f"{mismatched[0]}): set pretrain.vlm to its card's architecture"
+            )
+        self.vlm.model.load_state_dict(source)
+
     def save_hf(self, folder: Path) -> None:
         """The VLM as a transformers -hf InternVL folder (safetensors weights, config, tokenizer)."""
         folder.mkdir(parents=True, exist_ok=True)
