@@ -110,3 +110,21 @@ def test_batched_maps_with_one_source_each() -> None:
     assert batched.shape == (3, 16, 16)
     for k in range(3):
         np.testing.assert_allclose(batched[k].numpy(), naive_dijkstra(maps[k], tuple(sources[k]), 0.1), rtol=1e-6)
+
+
+def test_a_map_asked_about_again_and_a_changed_one_give_their_own_distances() -> None:
+    """The cell graph is remembered per map content: asking again about a map gives its distances, and the same map
+    with one cell blocked (same shape, same cell size) gives the blocked map's, never the remembered graph's."""
+    free = np.ones((12, 12), dtype=bool)
+    free[6, :] = False
+    free[6, 3] = True  # a one-cell gap
+    source = (0, 0)
+    first = geodesic_distance(free, np.array(source), 0.5).numpy()
+    again = geodesic_distance(free.copy(), np.array(source), 0.5).numpy()
+    np.testing.assert_allclose(first, naive_dijkstra(free, source, 0.5), rtol=1e-6)
+    np.testing.assert_array_equal(again, first)
+    blocked = free.copy()
+    blocked[6, 3] = False
+    closed = geodesic_distance(blocked, np.array(source), 0.5).numpy()
+    np.testing.assert_allclose(closed, naive_dijkstra(blocked, source, 0.5), rtol=1e-6)
+    assert np.isinf(closed[11, 11]) and np.isfinite(first[11, 11])

@@ -8,10 +8,11 @@ cutting). Exact shortest paths by Dijkstra (scipy's C implementation) on the cel
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 import torch
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 # (di, dj, is_diagonal) for the four moves that, with their reverses, make up the 8-neighbourhood.
@@ -44,6 +45,21 @@ def cell_graph(traversable: np.ndarray, cell_m: float) -> coo_matrix:
     r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
     n = height * width
     return coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))), shape=(n, n))
+
+
+_GRAPHS: OrderedDict[tuple, csr_matrix] = OrderedDict()
+_GRAPHS_KEPT = 8  # the maps asked about again and again (a scene's world map while its episodes are drawn)
+
+
+def _graph(traversable: np.ndarray, cell_m: float) -> csr_matrix:
+    """:func:`cell_graph` as CSR, remembered for the last few maps (keyed by their content)."""
+    key = (traversable.shape, cell_m, np.packbits(traversable).tobytes())
+    if key not in _GRAPHS:
+        _GRAPHS[key] = cell_graph(traversable, cell_m).tocsr()
+        while len(_GRAPHS) > _GRAPHS_KEPT:
+            _GRAPHS.popitem(last=False)
+    _GRAPHS.move_to_end(key)
+    return _GRAPHS[key]
 
 
 def geodesic_distance(
@@ -82,7 +98,7 @@ def _distances_on_map(traversable: np.ndarray, sources: np.ndarray, cell_m: floa
     usable = traversable[sources[:, 0], sources[:, 1]]
     if usable.any():
         flat_sources = sources[usable, 0] * width + sources[usable, 1]
-        distances = dijkstra(cell_graph(traversable, cell_m).tocsr(), directed=False, indices=flat_sources)
+        distances = dijkstra(_graph(traversable, cell_m), directed=False, indices=flat_sources)
         out[usable] = distances.reshape(-1, height, width)
     out[:, ~traversable] = np.inf
     return out

@@ -7,6 +7,7 @@ Episodes come in groups of up to ``instructions_per_observation`` instructions s
 from __future__ import annotations
 
 import hashlib
+import math
 from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 
@@ -148,8 +149,8 @@ class ProceduralSimulator:
 
     @staticmethod
     def _cell(xy: Sequence[float], free: np.ndarray) -> tuple[int, int]:
-        a = int(np.clip(np.floor(xy[0] / WORLD_CELL), 0, free.shape[0] - 1))
-        b = int(np.clip(np.floor(xy[1] / WORLD_CELL), 0, free.shape[1] - 1))
+        a = min(max(math.floor(xy[0] / WORLD_CELL), 0), free.shape[0] - 1)
+        b = min(max(math.floor(xy[1] / WORLD_CELL), 0), free.shape[1] - 1)
         return a, b
 
     def _sample_start(self, scene: Scene, free: np.ndarray, timestep: int, rng: np.random.Generator) -> Pose | None:
@@ -171,19 +172,24 @@ class ProceduralSimulator:
         from_start = geodesic_distance(free, np.array(self._cell(position, free)), WORLD_CELL).numpy()
         bound = self.grid.extent_m - self.grid.cell_m
 
+        # Every world cell's centre (A, B, 2) and whether it can be a target at all from this start: inside the local
+        # grid, reachable, not too near. A snap then only measures the cells of its window.
+        a, b = np.meshgrid(np.arange(free.shape[0]), np.arange(free.shape[1]), indexing="ij")
+        centres = (np.stack([a, b], axis=-1) + 0.5) * WORLD_CELL
+        targetable = np.abs(start.world_to_agent(centres)).max(axis=-1) < bound
+        targetable &= np.isfinite(from_start)
+        targetable &= np.linalg.norm(centres - position, axis=-1) >= MIN_TARGET_DISTANCE
+
         def snap(point: np.ndarray) -> np.ndarray | None:
+            """The targetable cell centre nearest to ``point`` within SNAP_M, or None."""
             a0, b0 = self._cell(point - SNAP_M, free)
             a1, b1 = self._cell(point + SNAP_M, free)
-            a, b = np.meshgrid(np.arange(a0, a1 + 1), np.arange(b0, b1 + 1), indexing="ij")
-            centres = (np.stack([a, b], axis=-1).reshape(-1, 2) + 0.5) * WORLD_CELL
-            local = np.abs(start.world_to_agent(centres)).max(axis=1) < bound
-            ok = local & np.isfinite(from_start[a.ravel(), b.ravel()])
-            ok &= np.linalg.norm(centres - point, axis=1) <= SNAP_M
-            ok &= np.linalg.norm(centres - position, axis=1) >= MIN_TARGET_DISTANCE
+            window = centres[a0 : a1 + 1, b0 : b1 + 1].reshape(-1, 2)
+            distance = np.linalg.norm(window - point, axis=1)
+            ok = targetable[a0 : a1 + 1, b0 : b1 + 1].ravel() & (distance <= SNAP_M)
             if not ok.any():
                 return None
-            candidates = centres[ok]
-            return candidates[int(np.argmin(np.linalg.norm(candidates - point, axis=1)))]
+            return window[ok][int(np.argmin(distance[ok]))]
 
         local_objects = [o for o in scene.objects if np.abs(start.world_to_agent(o.center)).max() < bound]
         generator = InstructionGenerator(scene, position, start.yaw, local_objects, snap, rng)
