@@ -100,6 +100,9 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         # Seeded per stage: a stage's initialisation and randomness do not depend on whether the previous stage
         # trained in this process or was restored from its checkpoint (exact resume).
         L.seed_everything(int(cfg.seed), workers=True)
+        # Likewise its data order starts at its own first batch: restoring a finished Stage 1 leaves the shared
+        # sampler at Stage 1's position, which a Stage 2 started afresh must not inherit.
+        data.train_sampler.resume(0, 0)
         optim = OmegaConf.to_container(cfg.optim[stage], resolve=True)
         data.batch_size = int(optim["batch_size"])
         module = STAGES[stage](model_config, grid, optim)

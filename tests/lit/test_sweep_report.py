@@ -1,9 +1,11 @@
-"""A two-row sweep: job folders named from the choices, finished jobs skipped on re-run, and the report."""
+"""A two-row sweep: job folders named from the choices, finished jobs skipped on re-run, the report, and a sweep
+stopped mid-way and restarted giving the same table."""
 
 from __future__ import annotations
 
 import csv
 import json
+import shutil
 
 import pytest
 
@@ -28,6 +30,16 @@ def test_sweep_resume_and_report(tmp_path) -> None:
     mine = json.loads((sweep / "smoke-no_gate-s0" / "metrics.json").read_text())
     entry = results["no_gate"]["val"]["geo_acc_mean"]
     assert entry["mean"] == pytest.approx(mine["val"]["geo_acc_mean"]) and entry["seeds"] == 1
+
+    # A sweep stopped while one job was in its Stage 2 (Stage 1's checkpoint there, no Stage 2, no metrics.json):
+    # the same command with ckpt_path=last skips the finished job, restores the other's Stage 1, trains its Stage 2,
+    # and the report is the same table.
+    (sweep / "smoke-no_gate-s0" / "metrics.json").unlink()
+    shutil.rmtree(sweep / "smoke-no_gate-s0" / "stage2")
+    rerun = beacon("train", *command, "ckpt_path=last").stdout
+    assert rerun.count("skipping") == 1
+    beacon("report", f"dir={sweep}")
+    assert json.loads((sweep / "results.json").read_text()) == results
     assert 0.0 <= entry["ci95"][0] <= entry["mean"] <= entry["ci95"][1] <= 100.0  # one seed: Wilson's at its count
     assert results["no_gate"]["paper"]["val"]["geo_acc_mean"] == 56.96
     markdown = (sweep / "results.md").read_text()
