@@ -24,6 +24,7 @@ from beacon.data.store import SplitDataset, open_split
 from beacon.lit.checkpoint import stage2_and_split
 from beacon.lit.stages import Stage2Module
 from beacon.metrics.evaluation import evaluate, provenance, table
+from beacon.provenance import git_commit
 from beacon.safe_load import UnsafeCheckpointError
 from beacon.viz.cases import draw_cases, model_heatmap
 
@@ -81,7 +82,7 @@ def evaluate_baseline(cfg: DictConfig) -> None:
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"beacon.eval: {error}") from None
     info = {
-        **provenance({"baseline": name, **settings}, Path(str(cfg.data.root))),
+        **provenance({"baseline": name, **settings}, Path(str(cfg.data.root)), commit=git_commit()),
         "baseline": name,
         "baseline_seed": int(settings.get("seed", 0)),
     }
@@ -105,7 +106,7 @@ def main(cfg: DictConfig) -> None:
     root = checkpoint_data_root(cfg, checkpoint, "beacon.eval")
     module, dataset = model_and_split(checkpoint, root, cfg.split, "beacon.eval")
     out = output_dir(cfg.out, checkpoint.resolve().parents[2] / f"eval_{cfg.split}")
-    info = provenance(module.hparams["model_config"], root, checkpoint)
+    info = provenance(module.hparams["model_config"], root, checkpoint, commit=git_commit())
     metrics, result = evaluate(module.model, dataset, out, info)
     draw_cases(dataset, result, out / "eval" / "viz", model_heatmap(module.model))
     print(f"{checkpoint} on {cfg.split} of {root} — {out}\n{table(metrics)}")

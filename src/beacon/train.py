@@ -38,6 +38,7 @@ from beacon.lit.heatmap_images import HeatmapImages
 from beacon.lit.resume import AtomicCheckpointIO, TrainingPosition
 from beacon.lit.stages import STAGES
 from beacon.metrics.evaluation import evaluate, provenance, table
+from beacon.provenance import git_commit
 from beacon.viz.cases import draw_cases, model_heatmap
 
 
@@ -76,6 +77,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     if (run_dir / "metrics.json").is_file():
         print(f"{run_dir}: metrics.json exists, skipping (delete it to re-run)")
         return None
+    commit = git_commit()  # the source as this process found it, before anything ran
     stages = list(cfg.stages)
     if not stages or stages[-1] != "stage2" or any(s not in STAGES for s in stages):
         raise ValueError(f"stages must be [stage1, stage2] or [stage2], got {stages}")
@@ -161,7 +163,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         module.model,
         data.splits["val"],
         run_dir,
-        provenance(model_config, Path(str(cfg.data.root)), last),
+        provenance(model_config, Path(str(cfg.data.root)), last, commit=commit),
     )
     if rank_zero_only.rank == 0:
         draw_cases(data.splits["val"], result, run_dir / "eval" / "viz", model_heatmap(module.model))

@@ -28,7 +28,6 @@ from beacon.geometry import BEVGrid
 from beacon.metrics.chance import chance_levels, median_train_distance
 from beacon.metrics.located import located_share, located_xy
 from beacon.metrics.navigation import PROTOCOL_VERSION, per_sample, summarise
-from beacon.provenance import git_commit
 
 TABLE_KEYS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
 
@@ -39,10 +38,14 @@ def _sha(path: Path | None) -> str | None:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
-def provenance(model_config: dict, data_root: Path, checkpoint: Path | None = None) -> dict[str, Any]:
+def provenance(
+    model_config: dict, data_root: Path, checkpoint: Path | None = None, *, commit: str | None
+) -> dict[str, Any]:
+    """Where a result came from; ``commit`` is :func:`beacon.provenance.git_commit` as the producing process found
+    the source when it started (a training run's code is the code it loaded, not what the checkout holds at its end)."""
     config_hash = hashlib.sha256(json.dumps(model_config, sort_keys=True, default=str).encode()).hexdigest()[:16]
     return {
-        "git_commit": git_commit(),
+        "git_commit": commit,
         "config_hash": config_hash,
         "checkpoint_hash": _sha(checkpoint),
         "data_manifest_hash": manifest_fingerprint(data_root),
