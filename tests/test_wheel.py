@@ -51,7 +51,7 @@ def test_a_wheel_install_trains_the_smoke_experiment_from_another_directory(tmp_
     assert not (config_dir / "config.yaml").is_symlink() and (config_dir / "experiment" / "smoke.yaml").is_file()
     catalogue = _run(sys.executable, "-m", "beacon.registry", cwd=elsewhere, env=env).stdout
     assert "registered components" in catalogue and "(missing)" not in catalogue  # every config file found
-    smoke(tmp_path, cwd=elsewhere, env=env)
+    smoke(tmp_path, own_data=True, cwd=elsewhere, env=env)
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["val"]["count"] == 12  # conf/experiment/smoke.yaml's val_size
     assert not list(elsewhere.iterdir()), "the run went to hydra.run.dir, nothing into the current directory"

@@ -7,6 +7,8 @@
 # <job>/ (commit that folder: it is the sweep's record); before running, the copies there are put back into the
 # sweep folder, so a sweep resumes on another machine from a clone, skipping every finished job.
 # Schedule: the tiny preset's (conf/optim/tiny.yaml, the one `make demo` uses). SEEDS="0 1" to run fewer.
+# Deterministic mode (trainer.deterministic=true): on the CPU the default mode already reproduces a seed exactly
+# (experiments/reliability/), on a GPU it is what makes a rerun of a job give its committed metrics.
 # Then the report (results.md / .json / .csv / .tex beside runs/) and pictures of the best and worst cases.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -28,9 +30,11 @@ sync() { # $1 -> $2: every job folder's metrics.json and config.yaml (when prese
 mkdir -p "$SWEEP" "$RUNS"
 sync "$RUNS" "$SWEEP"
 for seed in $SEEDS; do
-    $PY -m beacon.train -m experiment=full '+ablation=glob(*)' seed="$seed" hydra.sweep.dir="$SWEEP"
+    $PY -m beacon.train -m experiment=full '+ablation=glob(*)' seed="$seed" trainer.deterministic=true \
+        hydra.sweep.dir="$SWEEP"
     sync "$SWEEP" "$RUNS"
-    $PY -m beacon.train -m experiment=vlm_point_head,full_xattn +ablation=none seed="$seed" hydra.sweep.dir="$SWEEP"
+    $PY -m beacon.train -m experiment=vlm_point_head,full_xattn +ablation=none seed="$seed" trainer.deterministic=true \
+        hydra.sweep.dir="$SWEEP"
     sync "$SWEEP" "$RUNS"
     out="$SWEEP/random_traversable-s$seed"
     [ -e "$out/metrics.json" ] || $PY -m beacon.eval baseline=random_traversable baseline.seed="$seed" out="$out"

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import atexit
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from tests import processes
@@ -21,12 +24,27 @@ def beacon(module: str, *arguments: str, **popen) -> subprocess.CompletedProcess
     return result
 
 
-def smoke(tmp_path: Path, *overrides: str, **popen) -> subprocess.CompletedProcess:
-    """The smoke experiment with its data under tmp_path/data and its run in tmp_path/run (or as overridden)."""
+_SHARED_DATA: list[Path] = []
+
+
+def shared_data_dir() -> Path:
+    """The ``paths.data_dir`` that every test reading the smoke experiment's dataset shares: the first run there builds
+    it (``<dir>/smoke``), the others read it. Removed when the session ends. A test that changes the data's config
+    or the data itself uses a folder of its own."""
+    if not _SHARED_DATA:
+        _SHARED_DATA.append(Path(tempfile.mkdtemp(prefix="beacon-smoke-data-")))
+        atexit.register(shutil.rmtree, _SHARED_DATA[0], True)
+    return _SHARED_DATA[0]
+
+
+def smoke(tmp_path: Path, *overrides: str, own_data: bool = False, **popen) -> subprocess.CompletedProcess:
+    """The smoke experiment with its run in tmp_path/run (or as overridden), on the shared smoke dataset
+    (:func:`shared_data_dir`), or with ``own_data`` on one built under tmp_path/data."""
+    data_dir = tmp_path / "data" if own_data else shared_data_dir()
     return beacon(
         "train",
         "experiment=smoke",
-        f"paths.data_dir={tmp_path / 'data'}",
+        f"paths.data_dir={data_dir}",
         f"hydra.run.dir={tmp_path / 'run'}",
         *overrides,
         **popen,

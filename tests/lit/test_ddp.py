@@ -13,7 +13,7 @@ from tests.lit.conftest import beacon, smoke
 def test_ddp_smoke_metrics_equal_single_process(tmp_path) -> None:
     run_dir = tmp_path / "run"
     # 11 val samples: the ranks' shards are uneven (6 and 5), so a padded or lost sample would change the count.
-    out = smoke(tmp_path, "trainer=ddp", "data.val_size=11")
+    out = smoke(tmp_path, "trainer=ddp", "data.val_size=11", own_data=True)
     assert out.stdout.count("on 2 device(s)") == 2, out.stdout[-2000:]
     ddp = json.loads((run_dir / "metrics.json").read_text())
     assert ddp["val"]["count"] == 11

@@ -9,7 +9,7 @@ import shutil
 
 import pytest
 
-from tests.lit.conftest import beacon
+from tests.lit.conftest import beacon, shared_data_dir
 
 
 def test_sweep_resume_and_report(tmp_path) -> None:
@@ -18,7 +18,7 @@ def test_sweep_resume_and_report(tmp_path) -> None:
         "-m",
         "experiment=smoke",
         "+ablation=none,no_gate",
-        f"paths.data_dir={tmp_path / 'data'}",
+        f"paths.data_dir={shared_data_dir()}",
         f"hydra.sweep.dir={sweep}",
     ]
     beacon("train", *command)

@@ -9,7 +9,7 @@ import torch
 
 from beacon.lit.stages import Stage2Module
 from beacon.metrics.evaluation import TABLE_KEYS
-from tests.lit.conftest import beacon, smoke
+from tests.lit.conftest import beacon, shared_data_dir, smoke
 
 
 def test_smoke_run(tmp_path) -> None:
@@ -86,7 +86,7 @@ def test_export_reload_and_merge(tmp_path) -> None:
     module = Stage2Module(**checkpoint["hyper_parameters"])
     module.load_state_dict(checkpoint["state_dict"])
     module.eval()
-    batch = collate([open_split(tmp_path / "data" / "smoke", "val")[i] for i in range(3)])
+    batch = collate([open_split(shared_data_dir() / "smoke", "val")[i] for i in range(3)])
     with torch.no_grad():
         expected = module.model(batch).head.logits
         reloaded = load_export(export(module, tmp_path / "small"))

@@ -10,14 +10,14 @@ from pathlib import Path
 
 import torch
 
-from tests.lit.conftest import beacon
+from tests.lit.conftest import beacon, shared_data_dir
 from tests.processes import wait_on_progress
 
 
-def _options(tmp_path: Path) -> list[str]:
+def _options() -> list[str]:
     return [
         "experiment=smoke",
-        f"paths.data_dir={tmp_path / 'data'}",
+        f"paths.data_dir={shared_data_dir()}",
         "trainer.deterministic=true",
         "trainer.max_epochs=-1",
         "optim.stage1.max_steps=40",  # 5 epochs of the 8-batch smoke split: kills land mid-epoch, resumes cross epochs
@@ -40,7 +40,7 @@ def _kill_after_first_checkpoint(command: list[str], run: Path, stage: str, log:
 
 
 def test_sigkill_in_both_stages_then_resume_gives_the_uninterrupted_metrics(tmp_path) -> None:
-    options = _options(tmp_path)
+    options = _options()
     beacon("train", *options, f"hydra.run.dir={tmp_path / 'reference'}")
     reference = json.loads((tmp_path / "reference" / "metrics.json").read_text())
 
