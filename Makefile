@@ -53,9 +53,12 @@ demo: setup
 
 # Stage 0: pretrain the tiny foundation from scratch — the image encoder, then the VLM — and ship both into
 # src/beacon/zoo/ (docs/foundation.md; about 30 + 40 minutes on 2 cores, rendering their sets included).
+# The shipped VLM is run D (1 200 steps from random weights) continued for 1 200 more (run G): two runs, the second
+# starting from the first's shipped weights (experiments/foundation/README.md).
 foundation: setup
 	$(PY) -m beacon.pretrain ship=tiny-image-encoder
-	$(PY) -m beacon.pretrain pretrain=vlm ship=tiny-vlm
+	$(PY) -m beacon.pretrain pretrain=vlm hydra.run.dir=runs/foundation/vlm-D ship=tiny-vlm
+	$(PY) -m beacon.pretrain pretrain=vlm pretrain.init_from=tiny-vlm hydra.run.dir=runs/foundation/vlm-G ship=tiny-vlm
 
 clean:
 	rm -rf runs multirun outputs .pytest_cache
