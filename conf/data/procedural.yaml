@@ -33,3 +33,6 @@ loader:
   batch_size: 16
   num_workers: 1
   build_if_missing: true
+  # Training batches keep up to this many instructions of one observation together, and the model encodes each
+  # observation's views once (docs/architecture.md); 1 shuffles the samples independently.
+  observation_group: 1

@@ -81,7 +81,7 @@ def main() -> None:
     if args.step_seconds is None:
         from train_step import stage2
 
-        step_s, source = stage2("full", batch_size, repeats)["step_s"], f"median of {repeats}, measured here"
+        step_s, source = stage2("full", batch_size, 1, repeats)["step_s"], f"median of {repeats}, measured here"
     else:
         step_s, source = args.step_seconds, "given by --step-seconds"
     table = markdown(rows, batch_size, batches, step_s, source)

@@ -1,10 +1,13 @@
-"""Train-step benchmark: seconds per Stage-1 and Stage-2 optimiser step on the tiny preset, with the forward time
-of each component (VLM, free-space cue, image branch, geometry branch, gate, fusion / head, loss) and peak memory.
+"""Train-step benchmark: seconds per Stage-1 and Stage-2 optimiser step, with the forward time of each component
+(VLM, free-space cue, image branch, geometry branch, gate, fusion / head, loss) and peak memory.
 
-One real batch from the embedded dataset's val split (built if missing); AdamW as in training; medians of
-``--repeats`` steps after one warm-up. Peak memory is the process's peak resident set size (CPU).
+One real batch from the embedded dataset's train split; AdamW as in training; medians of ``--repeats`` steps after
+one warm-up. Each row is measured twice on batches of the same size: ``group`` 1 — every sample its own
+observation, the per-sample path every batch took before observations were shared (the reference) — and
+``group`` k — k instructions of each of B / k observations, as ``data.loader.observation_group=k`` draws them,
+the views encoded once per observation. Peak memory is the process's peak resident set size (CPU).
 
-    python experiments/benchmarks/train_step.py                          # full, full_xattn, vlm_point_head
+    python experiments/benchmarks/train_step.py              # full, full_foundation, full_xattn, vlm_point_head
     python experiments/benchmarks/train_step.py --experiments full --repeats 3
     python experiments/benchmarks/train_step.py --write docs/benchmarks.md
 """
@@ -64,11 +67,17 @@ class ForwardTimer:
             encoder_module.freespace_from_depth = original
 
 
-def _batch(cfg, batch_size: int) -> dict:
+def _batch(cfg, batch_size: int, group: int) -> dict:
+    """``group`` instructions of each of ``batch_size / group`` observations of the train split (the first ones that
+    hold that many)."""
     if not (Path(cfg.data.root) / MANIFEST).is_file():
         raise SystemExit(f"train_step.py: no dataset at {cfg.data.root}; build it with `python -m beacon.data.build`")
-    split = open_split(cfg.data.root, "val")
-    return collate([split[i] for i in range(batch_size)])
+    if batch_size % group:
+        raise SystemExit(f"train_step.py: batch {batch_size} is not a multiple of group {group}")
+    split = open_split(cfg.data.root, "train")
+    starts = split.observation_starts
+    observations = [k for k in range(len(starts) - 1) if starts[k + 1] - starts[k] >= group][: batch_size // group]
+    return collate([split[starts[k] + j] for k in observations for j in range(group)])
 
 
 def _steps(step, optimiser, repeats: int) -> float:
@@ -83,7 +92,7 @@ def _steps(step, optimiser, repeats: int) -> float:
     return statistics.median(times)
 
 
-def stage2(experiment: str, batch_size: int, repeats: int) -> dict:
+def stage2(experiment: str, batch_size: int, group: int, repeats: int) -> dict:
     cfg = compose([f"experiment={experiment}"])
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
@@ -92,44 +101,52 @@ def stage2(experiment: str, batch_size: int, repeats: int) -> dict:
     parts = model.components()
     for name in ("vlm", "image_branch", "geometry_branch", "gate", "head", "loss"):
         timer.attach(name, parts[name])
-    batch = _batch(cfg, batch_size)
+    batch = _batch(cfg, batch_size, group)
     optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
     with timer.freespace():
         seconds = _steps(lambda: model.loss(model(batch).head, batch), optimiser, repeats)
     forward = {k: v / (repeats + 1) for k, v in timer.seconds.items()}
-    return {"stage": "stage2", "experiment": experiment, "step_s": seconds, "forward": forward}
+    return {"stage": "stage2", "experiment": experiment, "group": group, "step_s": seconds, "forward": forward}
 
 
-def stage1(batch_size: int, repeats: int) -> dict:
+def stage1(batch_size: int, group: int, repeats: int) -> dict:
     cfg = compose(["experiment=full"])
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     module = Stage1Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage1)).train()
     timer = ForwardTimer()
     timer.attach("vlm", module.vlm)
-    batch = _batch(cfg, batch_size)
+    batch = _batch(cfg, batch_size, group)
     optimiser = torch.optim.AdamW(module.parameters(), lr=1e-4)
     seconds = _steps(lambda: module.loss(module.vlm(batch, answers=batch["stage1_answer"]), batch), optimiser, repeats)
     forward = {k: v / (repeats + 1) for k, v in timer.seconds.items()}
-    return {"stage": "stage1", "experiment": "full", "step_s": seconds, "forward": forward}
+    return {"stage": "stage1", "experiment": "full", "group": group, "step_s": seconds, "forward": forward}
 
 
-def markdown(rows: list[dict], batch_sizes: dict[str, int], repeats: int) -> str:
+def markdown(rows: list[dict], batch_size: int, repeats: int) -> str:
     lines = [
-        "### Train step (tiny preset)",
+        "### Train step",
         "",
         machine_description(),
         "",
-        f"Median of {repeats} optimiser steps (forward + backward + AdamW) on one real batch; the forward time of "
-        "each component is the mean per step (`head` includes the fusion decoder, `gate` excludes the branches). "
-        f"Batch sizes: Stage 1 {batch_sizes['stage1']}, Stage 2 {batch_sizes['stage2']} (the tiny preset's). "
+        f"Median of {repeats} optimiser steps (forward + backward + AdamW) on one real batch of {batch_size} from "
+        "the train split; the forward time of each component is the mean per step (`head` includes the fusion "
+        "decoder, `gate` excludes the branches). `group` 1: every sample its own observation (the per-sample "
+        "reference); `group` k: k instructions of each of B / k observations, the views encoded once each. "
+        "`ratio` = s / step over the same experiment's group-1 step (below 1 is faster). "
         "`python experiments/benchmarks/train_step.py`.",
         "",
-        "| stage | experiment | s / step | " + " | ".join(f"{c} fwd s" for c in COMPONENTS) + " |",
-        "|---|---|---:|" + "---:|" * len(COMPONENTS),
+        "| stage | experiment | group | s / step | ratio | " + " | ".join(f"{c} fwd s" for c in COMPONENTS) + " |",
+        "|---|---|---:|---:|---:|" + "---:|" * len(COMPONENTS),
     ]
+    reference = {(r["stage"], r["experiment"]): r["step_s"] for r in rows if r["group"] == 1}
     for row in rows:
         forward = [f"{row['forward'][c]:.3f}" if c in row["forward"] else "—" for c in COMPONENTS]
-        lines.append(f"| {row['stage']} | {row['experiment']} | {row['step_s']:.3f} | " + " | ".join(forward) + " |")
+        ratio = row["step_s"] / reference[row["stage"], row["experiment"]]
+        lines.append(
+            f"| {row['stage']} | {row['experiment']} | {row['group']} | {row['step_s']:.3f} | {ratio:.2f} | "
+            + " | ".join(forward)
+            + " |"
+        )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     lines += ["", f"Peak resident memory of the benchmark process: {peak:.0f} MiB."]
     return "\n".join(lines)
@@ -137,16 +154,17 @@ def markdown(rows: list[dict], batch_sizes: dict[str, int], repeats: int) -> str
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--experiments", nargs="+", default=["full", "full_xattn", "vlm_point_head"])
+    parser.add_argument("--experiments", nargs="+", default=["full", "full_foundation", "full_xattn", "vlm_point_head"])
+    parser.add_argument("--batch-size", type=int, default=16)
+    parser.add_argument("--group", type=int, default=4, help="instructions per observation of the shared rows")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--write", help="markdown file whose train_step section is replaced")
     args = parser.parse_args()
-    cfg = compose([])
-    batch_sizes = {"stage1": int(cfg.optim.stage1.batch_size), "stage2": int(cfg.optim.stage2.batch_size)}
     torch.manual_seed(0)
-    rows = [stage1(batch_sizes["stage1"], args.repeats)]
-    rows += [stage2(e, batch_sizes["stage2"], args.repeats) for e in args.experiments]
-    text = markdown(rows, batch_sizes, args.repeats)
+    groups = (1, args.group)
+    rows = [stage1(args.batch_size, g, args.repeats) for g in groups]
+    rows += [stage2(e, args.batch_size, g, args.repeats) for e in args.experiments for g in groups]
+    text = markdown(rows, args.batch_size, args.repeats)
     print(text)
     if args.write:
         write_section(args.write, "train_step", text)

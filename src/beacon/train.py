@@ -90,6 +90,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         build_if_missing=bool(cfg.data.loader.build_if_missing),
         build_config=cfg.data,
         seed=int(cfg.seed),
+        observation_group=int(cfg.data.loader.observation_group),
     )
     data.prepare_data()
     data.check_matches(cfg.data)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 import pytest
 import torch
@@ -17,7 +16,6 @@ from beacon.geometry import BEVGrid
 from beacon.inspect import describe
 from beacon.models.composed import CompositionError, build_model
 from tests import processes
-from tests.data.conftest import build_tiny
 
 ABLATIONS = sorted(p.stem for p in (CONFIG_DIR / "ablation").glob("*.yaml"))
 EXPERIMENTS = ["full", "vlm_point_head"]
@@ -160,8 +158,8 @@ def test_incompatible_combinations_are_refused() -> None:
 
 
 @pytest.fixture(scope="module")
-def tiny_train(tmp_path_factory):
-    return open_split(Path(build_tiny(tmp_path_factory.mktemp("model_data") / "data")), "train")
+def tiny_train(tiny_dataset):
+    return open_split(tiny_dataset, "train")
 
 
 @pytest.fixture(scope="module")

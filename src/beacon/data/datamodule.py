@@ -3,7 +3,9 @@
 Batch (dict): ``rgb`` uint8 (B, V, 3, H, W); ``depth`` float32 (B, V, H, W) (0 = invalid); ``intrinsics``
 (B, V, 3, 3); ``cam_to_agent`` (B, V, 4, 4); ``target_xy`` (B, 2); ``region_mask`` and ``traversable`` bool
 (B, G, G); ``occluded`` bool (B,); ``index`` int64 (B,), the sample's position in its split (results gathered
-from several processes are put back in order by it, and padding duplicates dropped); ``invalid_depth`` (int, the
+from several processes are put back in order by it, and padding duplicates dropped); ``observation`` int64 (B,),
+equal for the samples of one observation (the same views, depth and rig: the model encodes them once), present
+when the samples carry their ``observation_id``; ``invalid_depth`` (int, the
 depth values :func:`beacon.data.validate.check_batch` zeroed); ``input_ids`` /
 ``attention_mask`` from the tokeniser when one is given; lists of str ``instruction``, ``stage1_answer``,
 ``sample_id``, ``scene_id``, ``family``, ``relation``; ``occlusion_cause`` (str, or None when a sample has none);
@@ -46,6 +48,11 @@ def collate(samples: list[dict[str, Any]], tokenize: Tokenize | None = None) -> 
         "occluded": torch.tensor([s["occluded"] for s in samples], dtype=torch.bool),
         "index": torch.tensor([s["index"] for s in samples], dtype=torch.int64),
     }
+    if all("observation_id" in s for s in samples):
+        labels: dict[str, int] = {}
+        batch["observation"] = torch.tensor(
+            [labels.setdefault(s["observation_id"], len(labels)) for s in samples], dtype=torch.int64
+        )
     for key in TENSOR_KEYS:
         batch[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     for key in TEXT_KEYS:
@@ -83,8 +90,9 @@ class BeaconDataModule(L.LightningDataModule):
 
     ``build_config`` is the ``data`` config to build from (required when ``build_if_missing`` may trigger);
     ``tokenize`` maps a list of instructions to ``input_ids`` / ``attention_mask`` tensors. The train loader
-    shuffles with :class:`~beacon.data.sampler.ResumableShuffle` (``seed``; sharded across DDP ranks itself, so
-    Lightning's ``use_distributed_sampler`` stays off).
+    shuffles with :class:`~beacon.data.sampler.ResumableShuffle` (``seed``, ``observation_group`` instructions of an
+    observation kept together; sharded across DDP ranks itself, so Lightning's ``use_distributed_sampler`` stays
+    off).
     """
 
     def __init__(
@@ -96,9 +104,11 @@ class BeaconDataModule(L.LightningDataModule):
         build_config: Any = None,
         tokenize: Tokenize | None = None,
         seed: int = 0,
+        observation_group: int = 1,
     ) -> None:
         super().__init__()
         self.seed = seed
+        self.observation_group = observation_group
         self.train_sampler: ResumableShuffle | None = None
         self.root = Path(root)
         self.batch_size = batch_size
@@ -152,7 +162,10 @@ class BeaconDataModule(L.LightningDataModule):
             if split not in self.splits:
                 self.splits[split] = open_split(self.root, split)
         if self.train_sampler is None:
-            self.train_sampler = ResumableShuffle(len(self.splits["train"]), self.seed)
+            train = self.splits["train"]
+            self.train_sampler = ResumableShuffle(
+                len(train), self.seed, self.observation_group, train.observation_starts
+            )
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
         return DataLoader(

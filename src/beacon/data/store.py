@@ -139,6 +139,12 @@ class SplitDataset(Sequence):
     def __len__(self) -> int:
         return self._starts[-1]
 
+    @property
+    def observation_starts(self) -> list[int]:
+        """The first sample of every observation, then ``len(self)``: observation k's samples are
+        ``range(starts[k], starts[k + 1])``."""
+        return list(self._starts)
+
     def locate(self, index: int) -> tuple[int, int]:
         """Flat sample index -> (observation index, record index within it)."""
         if not 0 <= index < len(self):
@@ -179,6 +185,7 @@ class SplitDataset(Sequence):
         record = item["meta"]["records"][k]
         return {
             "index": int(index),
+            "observation_id": item["observation_id"],
             "rgb": item["rgb"],
             "depth": item["depth_mm"].astype(np.float32) / 1000.0,
             "intrinsics": item["intrinsics"],

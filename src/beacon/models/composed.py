@@ -22,6 +22,7 @@ from beacon import registry
 from beacon.geometry import BEVGrid
 from beacon.models.bev_encoder import BEVEncoder, refuse_both_branches_off
 from beacon.models.kinds import CompositionError, HeadOutput, VLMOutput
+from beacon.models.observations import distinct_observations, views_of
 
 #: The model's component kinds, each a config group ``model/<kind>``: every kind of the registry, in the order
 #: models/kinds.py defines them (the data flow of docs/architecture.md), then the scatter backend.
@@ -66,10 +67,15 @@ class BeaconModel(nn.Module):
         self.names = names or {}
 
     def forward(self, batch: dict, bev: torch.Tensor | None = None) -> ModelOutput:
-        """``bev``: F_BEV already computed for these views (another instruction about the same observation)."""
+        """``bev``: F_BEV already computed for these views (another instruction about the same observation). Samples
+        that share an observation (``batch["observation"]``) have their F_BEV encoded once."""
         vlm = self.vlm(batch)
         if bev is None and self.bev_encoder is not None:
-            bev = self.bev_encoder(batch["rgb"], batch["depth"], batch["intrinsics"], batch["cam_to_agent"])
+            shared = distinct_observations(batch)
+            views = views_of(batch, None if shared is None else shared[0])
+            bev = self.bev_encoder(views["rgb"], views["depth"], views["intrinsics"], views["cam_to_agent"])
+            if shared is not None:
+                bev = bev[shared[1]]
         return ModelOutput(vlm, self.head(vlm.nav, vlm.hidden, vlm.hidden_mask, bev), bev)
 
     def predict_xy(self, output: ModelOutput) -> torch.Tensor:

@@ -22,6 +22,7 @@ from torch import nn
 
 from beacon.geometry import VIEW_NAMES
 from beacon.models.kinds import VLMOutput
+from beacon.models.observations import distinct_observations, views_of
 from beacon.models.vlm.patch_xyz import patch_positions
 from beacon.models.vlm.tokenizer import IMAGE_TOKEN, NAV_TOKEN
 
@@ -221,9 +222,14 @@ class EgoAlignedVLM(nn.Module):
 
     def embed(self, batch: dict, input_ids: torch.Tensor, patches: torch.Tensor | None = None) -> torch.Tensor:
         """Input embeddings (B, T, D) of prompt ids (B, T) whose image placeholders hold the batch's image tokens
-        (``patches``: :meth:`vision_patches` of the batch, when the caller has them)."""
+        (``patches``: :meth:`vision_patches` of the batch, when the caller has them). Without ``patches``, samples
+        that share an observation (``batch["observation"]``) have their image tokens computed once."""
         embeddings = self.model.get_input_embeddings()(input_ids)
-        images = self.image_features(batch["rgb"], batch["depth"], batch["intrinsics"], batch["cam_to_agent"], patches)
+        shared = distinct_observations(batch) if patches is None else None
+        views = views_of(batch, None if shared is None else shared[0])
+        images = self.image_features(views["rgb"], views["depth"], views["intrinsics"], views["cam_to_agent"], patches)
+        if shared is not None:
+            images = images[shared[1]]
         image_slots = (input_ids == self.image_token_id)[..., None]
         return embeddings.masked_scatter(image_slots, images.to(embeddings.dtype))
 

@@ -1,0 +1,67 @@
+"""Samples that share an observation: the model encodes the views once and gives every sample exactly what the
+per-sample forward gives it — outputs, and gradients when batch norm uses its running statistics."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from beacon.config import compose
+from beacon.data.datamodule import collate
+from beacon.data.store import open_split
+from beacon.geometry import BEVGrid
+from beacon.models.composed import build_model
+from beacon.models.observations import distinct_observations
+
+GRID = BEVGrid(6.4, 0.2)
+
+
+@pytest.fixture(scope="module")
+def shared_batch(tiny_dataset) -> dict:
+    """Two instructions of each of three observations, interleaved, plus one observation asked once."""
+    split = open_split(tiny_dataset, "train")
+    starts = split.observation_starts
+    many = [k for k in range(len(starts) - 1) if starts[k + 1] - starts[k] >= 2][:3]
+    single = next(k for k in range(len(starts) - 1) if k not in many)
+    picks = [starts[k] + j for j in range(2) for k in many] + [starts[single]]
+    return collate([split[i] for i in picks])
+
+
+def test_collate_labels_each_sample_with_its_observation(shared_batch) -> None:
+    assert shared_batch["observation"].tolist() == [0, 1, 2, 0, 1, 2, 3]
+    first, inverse = distinct_observations(shared_batch)
+    assert first.tolist() == [0, 1, 2, 6] and inverse.tolist() == [0, 1, 2, 0, 1, 2, 3]
+    # Labels, not positions: a sub-batch (the evaluation re-asks some samples) stays valid.
+    first, inverse = distinct_observations({"observation": torch.tensor([5, 3, 5])})
+    assert first.tolist() == [1, 0] and inverse.tolist() == [1, 0, 1]
+    assert distinct_observations({"observation": torch.arange(4)}) is None
+    assert distinct_observations({}) is None
+
+
+def _per_sample(batch: dict) -> dict:
+    return {k: v for k, v in batch.items() if k != "observation"}
+
+
+@pytest.mark.parametrize("experiment", ["full", "full_foundation"])
+def test_shared_views_give_the_per_sample_outputs_and_gradients(shared_batch, experiment: str) -> None:
+    model = build_model(compose([f"experiment={experiment}"]).model, GRID).eval()  # no dropout, running BN stats
+    seen: list[int] = []
+    model.bev_encoder.register_forward_hook(lambda _m, inputs, _o: seen.append(inputs[0].shape[0]))
+    model.vlm.model.model.vision_tower.register_forward_hook(
+        lambda _m, _i, kwargs, _o: seen.append(kwargs["pixel_values"].shape[0] // 4), with_kwargs=True
+    )
+    gradients = []
+    for batch in (shared_batch, _per_sample(shared_batch)):
+        model.zero_grad(set_to_none=True)
+        output = model(batch)
+        model.loss(output.head, batch).backward()
+        gradients.append((output.head.logits.detach(), {n: p.grad for n, p in model.named_parameters()}))
+    assert seen == [4, 4, 7, 7], "the VLM and the BEV encoder see the shared batch's four observations once each"
+    (shared_logits, shared_grads), (logits, grads) = gradients
+    torch.testing.assert_close(shared_logits, logits, rtol=1e-5, atol=1e-5)
+    assert shared_grads.keys() == grads.keys()
+    for name, grad in grads.items():
+        if grad is None:
+            assert shared_grads[name] is None, name
+        else:
+            torch.testing.assert_close(shared_grads[name], grad, rtol=1e-4, atol=1e-6, msg=name)
