@@ -58,5 +58,7 @@ def test_tensorboard_and_wandb_loggers_instantiate_offline(tmp_path, monkeypatch
         logger = instantiate(logger_cfg)
         logger.log_metrics({"stage2/loss": 0.5}, step=1)
         logger.finalize("success")
+        if name == "wandb":
+            logger.experiment.finish()  # a run left open would be reused by the next WandbLogger of this process
     assert any((tmp_path / "tensorboard").rglob("events.out.tfevents.*"))
     assert any((tmp_path / "wandb").rglob("*.wandb"))

@@ -51,6 +51,23 @@ def test_predict_matches_the_evaluation_path_and_batches_match_singles(module_an
         assert one.modes[0][:2] == pytest.approx(tuple(one.target_xy), abs=1e-6) and one.invalid_depth == 0
 
 
+def test_one_observation_asked_several_instructions_encodes_its_views_once(module_and_data) -> None:
+    module, dataset = module_and_data
+    predictor = Predictor(module)
+    rgb, depth, intrinsics, cam_to_agent, _ = _inputs(dataset[0])
+    instructions = [dataset[k]["instruction"] for k in range(3)]
+    singles = [predictor.predict(rgb, depth, intrinsics, cam_to_agent, text) for text in instructions]
+    encoded = []
+    hook = module.model.bev_encoder.register_forward_hook(lambda _m, inputs, _o: encoded.append(inputs[0].shape[0]))
+    several = predictor.predict(rgb, depth, intrinsics, cam_to_agent, instructions)
+    hook.remove()
+    assert encoded == [1] and len(several) == 3
+    for one, many in zip(singles, several, strict=True):
+        assert np.allclose(many.heatmap, one.heatmap, atol=1e-5) and np.allclose(many.target_xy, one.target_xy)
+    with pytest.raises(InputError, match=r"\(V, H, W, 3\)"):
+        predictor.predict(rgb[None], depth[None], intrinsics[None], cam_to_agent[None], instructions[0])
+
+
 def test_invalid_depth_is_counted_and_bad_inputs_are_named(module_and_data) -> None:
     module, dataset = module_and_data
     predictor = Predictor(module)

@@ -7,7 +7,9 @@ docs/geometry.md layout — no dataset. One axis varies at a time around G = 64,
 (the VLM is rebuilt for it), the views by feeding the first V of the four views to the BEV encoder (the VLM's
 prompt has exactly four view slots, so it always sees all four). Peak memory: the peak resident set size of the
 process during one step minus the resident size just before it (Linux ``VmHWM``, reset through
-``/proc/self/clear_refs``; the free heap trimmed first), in the same process as the timing.
+``/proc/self/clear_refs``; the free heap trimmed first), in the same process as the timing. Every point is measured
+twice: per sample (every sample its own observation, the reference) and shared (``--group`` instructions of each
+observation, the views encoded once per observation as ``data.loader.observation_group`` batches them).
 
     python experiments/benchmarks/scaling.py                        # full sweep, prints markdown, writes plots
     python experiments/benchmarks/scaling.py --write docs/benchmarks.md
@@ -65,12 +67,16 @@ def synthetic_batch(batch: int, size: int, grid_size: int) -> dict:
     }
 
 
-def step(model: torch.nn.Module, batch: dict, views: int) -> None:
-    """One forward + backward; the BEV encoder sees the first ``views`` views, the VLM all four."""
+def step(model: torch.nn.Module, batch: dict, views: int, group: int) -> None:
+    """One forward + backward with each run of ``group`` samples one observation (1: every sample its own); the BEV
+    encoder sees the first ``views`` views of each observation once, the VLM all four."""
     model.zero_grad(set_to_none=True)
-    first = {k: batch[k][:, :views] for k in ("rgb", "depth", "intrinsics", "cam_to_agent")}
+    first = {k: batch[k][::group, :views] for k in ("rgb", "depth", "intrinsics", "cam_to_agent")}
     bev = model.bev_encoder(first["rgb"], first["depth"], first["intrinsics"], first["cam_to_agent"])
-    model.loss(model(batch, bev=bev).head, batch).backward()
+    size = batch["rgb"].shape[0]
+    views_of = (torch.arange(size) // group) * group  # every sample shows its observation's first sample's views
+    grouped = {**batch, "observation": views_of, **{k: batch[k][views_of] for k in first}}
+    model.loss(model(grouped, bev=bev.repeat_interleave(group, dim=0)).head, batch).backward()
 
 
 def _status_kib(field: str) -> int:
@@ -90,8 +96,9 @@ def peak_mib(model: torch.nn.Module, fn) -> float:
     return (_status_kib("VmHWM") - before) / 1024
 
 
-def run(axes: dict[str, list[int]], batch_size: int, repeats: int) -> list[dict]:
-    """One row per (axis, value): the point's G, image size, views, x (the axis quantity), seconds and MiB."""
+def run(axes: dict[str, list[int]], batch_size: int, group: int, repeats: int) -> list[dict]:
+    """One row per (axis, value): the point's G, image size, views, x (the axis quantity), seconds and MiB per sample
+    and shared."""
     points = [(axis, {**BASE, axis: value}) for axis, values in axes.items() for value in values]
     results, built, model = {}, None, None
     for _, p in sorted(points, key=lambda point: (point[1]["grid"], point[1]["image"])):
@@ -101,8 +108,14 @@ def run(axes: dict[str, list[int]], batch_size: int, repeats: int) -> list[dict]
         if built != key[:2]:  # one model per grid and image size, points sorted so each is built once
             built, model = key[:2], build_model(p["grid"], p["image"])
         batch = synthetic_batch(batch_size, p["image"], p["grid"])
-        fn = lambda m=model, b=batch, v=p["views"]: step(m, b, v)  # noqa: E731
-        results[key] = dict(seconds=median_seconds(fn, repeats), mib=peak_mib(model, fn))
+        per_sample = lambda m=model, b=batch, v=p["views"]: step(m, b, v, 1)  # noqa: E731
+        shared = lambda m=model, b=batch, v=p["views"]: step(m, b, v, group)  # noqa: E731
+        results[key] = dict(
+            seconds=median_seconds(per_sample, repeats),
+            mib=peak_mib(model, per_sample),
+            shared_seconds=median_seconds(shared, repeats),
+            shared_mib=peak_mib(model, shared),
+        )
         print(f"done G={key[0]} image={key[1]} views={key[2]}", flush=True)
     rows = []
     for axis, p in points:
@@ -135,10 +148,12 @@ def plot(rows: list[dict], axis: str, folder: Path) -> Path:
     x = [r["x"] for r in rows]
     figure, (left, right) = plt.subplots(1, 2, figsize=(9, 3.5))
     for ax, key, label in ((left, "seconds", "s / forward + backward"), (right, "mib", "peak memory (MiB)")):
-        ax.loglog(x, [r[key] for r in rows], "o-")
+        ax.loglog(x, [r[key] for r in rows], "o-", label=f"per sample (slope {growth(exponent(rows, key))})")
+        shared = f"shared_{key}"
+        ax.loglog(x, [r[shared] for r in rows], "s--", label=f"shared (slope {growth(exponent(rows, shared))})")
         ax.set_xlabel(X_LABEL[axis])
         ax.set_ylabel(label)
-        ax.set_title(f"{label}: slope {growth(exponent(rows, key))}", fontsize=9)
+        ax.legend(fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
     figure.tight_layout()
     path = folder / f"scaling_{axis}.png"
@@ -147,7 +162,7 @@ def plot(rows: list[dict], axis: str, folder: Path) -> Path:
     return path
 
 
-def markdown(rows: list[dict], batch_size: int, repeats: int, plots: list[Path]) -> str:
+def markdown(rows: list[dict], batch_size: int, group: int, repeats: int, plots: list[Path]) -> str:
     lines = [
         "### Scaling of a Stage-2 step (`experiments/benchmarks/scaling.py`)",
         "",
@@ -155,22 +170,31 @@ def markdown(rows: list[dict], batch_size: int, repeats: int, plots: list[Path])
         f"median of {repeats} after a warm-up. Base point G = {BASE['grid']}, {BASE['image']}² images, "
         f"{BASE['views']} views; one axis varies at a time (views: the BEV encoder's input only; the VLM always "
         "sees the four). Peak memory = peak resident set size during one step minus the resident size before it "
-        "(Linux VmHWM reset through /proc/self/clear_refs), same process.",
+        "(Linux VmHWM reset through /proc/self/clear_refs), same process. `per sample`: every sample its own "
+        f"observation (the reference); `shared`: {group} instructions of each observation, the views encoded once; "
+        "`ratio` = shared / per-sample time.",
         "",
-        "| axis | G | image | views | depth points / sample | s / step | peak MiB |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| axis | G | image | views | depth points / sample | s / step per sample | s / step shared | ratio | "
+        "peak MiB per sample | peak MiB shared |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r['axis']} | {r['grid']} | {r['image']}² | {r['views']} | {r['views'] * r['image'] ** 2} | "
-            f"{r['seconds']:.3f} | {r['mib']:.0f} |"
+            f"{r['seconds']:.3f} | {r['shared_seconds']:.3f} | {r['shared_seconds'] / r['seconds']:.2f} | "
+            f"{r['mib']:.0f} | {r['shared_mib']:.0f} |"
         )
-    lines += ["", "| axis | against | time exponent | memory exponent |", "|---|---|---|---|"]
+    lines += [
+        "",
+        "| axis | against | time exponent per sample | shared | memory exponent per sample | shared |",
+        "|---|---|---|---|---|---|",
+    ]
     for axis in dict.fromkeys(r["axis"] for r in rows):
         selected = [r for r in rows if r["axis"] == axis]
         lines.append(
-            f"| {axis} | {X_LABEL[axis]} | {growth(exponent(selected, 'seconds'))} | "
-            f"{growth(exponent(selected, 'mib'))} |"
+            f"| {axis} | {X_LABEL[axis]} | "
+            + " | ".join(growth(exponent(selected, k)) for k in ("seconds", "shared_seconds", "mib", "shared_mib"))
+            + " |"
         )
     if plots:
         lines += ["", "Plots: " + ", ".join(f"`{p}`" for p in plots) + "."]
@@ -180,6 +204,7 @@ def markdown(rows: list[dict], batch_size: int, repeats: int, plots: list[Path])
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--batch-size", type=int, help="default: the tiny preset's Stage-2 batch size")
+    parser.add_argument("--group", type=int, default=4, help="instructions per observation of the shared path")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--images", default="docs/images", help="folder for the scaling_<axis>.png plots")
     parser.add_argument("--quick", action="store_true", help="G in {32, 64}, 112² and 4 views only, 1 repeat")
@@ -188,11 +213,13 @@ def main() -> None:
     axes, repeats = (QUICK_AXES, 1) if args.quick else (AXES, args.repeats)
     batch_size = args.batch_size or int(compose(["experiment=full"]).optim.stage2.batch_size)
     torch.manual_seed(0)
-    rows = run(axes, batch_size, repeats)
+    if batch_size % args.group:
+        raise SystemExit(f"scaling.py: batch {batch_size} is not a multiple of --group {args.group}")
+    rows = run(axes, batch_size, args.group, repeats)
     folder = Path(args.images)
     folder.mkdir(parents=True, exist_ok=True)
     plots = [plot(rows_, axis, folder) for axis in axes if len(rows_ := [r for r in rows if r["axis"] == axis]) > 1]
-    table = markdown(rows, batch_size, repeats, plots)
+    table = markdown(rows, batch_size, args.group, repeats, plots)
     print(table)
     if args.write:
         write_section(args.write, "scaling", machine_description() + "\n\n" + table)

@@ -107,7 +107,7 @@ def markdown(rows: list[dict], channels: int, repeats: int) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r['n']:.0e} | {r['name']} | {r['seconds'] * 1e3:.1f} | {r['ratio']:.2f} | "
+            f"| {r['n']:,} | {r['name']} | {r['seconds'] * 1e3:.1f} | {r['ratio']:.2f} | "
             f"{r['points_per_s'] / 1e6:.1f} | {100 * r['memcpy_share']:.1f} | {r['voxels']} | "
             f"{'yes' if r['same'] else 'NO'} |"
         )

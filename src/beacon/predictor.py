@@ -4,7 +4,10 @@
     affordance = predictor.predict(rgb, depth, intrinsics, cam_to_agent, "go behind the red sofa")
     affordance.target_xy, affordance.score, affordance.modes, affordance.heatmap
 
-Inputs, for one sample (a batch adds a leading B and takes a list of instructions): ``rgb`` uint8 (V, H, W, 3)
+    several = predictor.predict(rgb, depth, intrinsics, cam_to_agent, ["go to the door", "go left of the bed"])
+
+Inputs, for one sample (a batch adds a leading B and takes a list of instructions; one observation with a list of
+instructions asks each of them about the same views, which are encoded once): ``rgb`` uint8 (V, H, W, 3)
 channels last, ``depth`` (V, H, W) z-depth in metres, ``intrinsics`` (V, 3, 3), ``cam_to_agent`` (V, 4, 4) rigid
 camera-to-agent transforms (x forward, y left, z up; docs/geometry.md), numpy arrays or tensors. They are checked by
 :func:`beacon.data.validate.check_batch`: anything unusable is an :class:`~beacon.data.validate.InputError` naming
@@ -104,16 +107,19 @@ class Predictor:
         top_k: int = 3,
         nms_radius_m: float = 0.5,
     ) -> Affordance | list[Affordance]:
-        """One sample (``instruction`` a str) -> an Affordance; a batch (a list) -> a list of them."""
+        """One sample (``instruction`` a str) -> an Affordance; a batch, or one observation asked several
+        instructions (a list) -> a list of them."""
         single = isinstance(instruction, str)
         given = {"rgb": rgb, "depth": depth, "intrinsics": intrinsics, "cam_to_agent": cam_to_agent}
         tensors = {name: _tensor(name, value) for name, value in given.items()}
+        one_observation = tensors["rgb"].ndim == 4
         if single:
-            tensors = {name: value[None] for name, value in tensors.items()}
             instruction = [instruction]
+        if one_observation:
+            tensors = {name: value[None].repeat(len(instruction), *[1] * value.ndim) for name, value in tensors.items()}
         rgb = tensors["rgb"]
-        if rgb.ndim != 5 or rgb.shape[-1] != 3:
-            layout = "(V, H, W, 3)" if single else "(B, V, H, W, 3)"
+        if rgb.ndim != 5 or rgb.shape[-1] != 3 or (single and not one_observation):
+            layout = "(V, H, W, 3)" if single else "(B, V, H, W, 3) or (V, H, W, 3)"
             raise InputError(f"rgb must be {layout} uint8, channels last; got {tuple(given['rgb'].shape)}")
         raw_depth = tensors["depth"].float()
         invalid = (~torch.isfinite(raw_depth) | (raw_depth < 0)).flatten(1).sum(1).tolist() if raw_depth.ndim else []
@@ -127,6 +133,8 @@ class Predictor:
             },
             num_views=len(VIEW_NAMES),
         )
+        if one_observation:
+            batch["observation"] = torch.zeros(len(instruction), dtype=torch.int64)
         moved = {k: v.to(self.device) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
         output = self.model(moved)
         xy = self.model.predict_xy(output).float().cpu()

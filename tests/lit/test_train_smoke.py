@@ -4,18 +4,36 @@ a re-run of the finished job is skipped."""
 from __future__ import annotations
 
 import json
+import shutil
+from pathlib import Path
 
+import pytest
 import torch
 
 from beacon.lit.stages import Stage2Module
 from beacon.metrics.evaluation import TABLE_KEYS
 from tests.lit.conftest import beacon, shared_data_dir, smoke
 
+# Stage 1 at a large rate for 3 steps moves LoRA B off zero (the export test checks it); Stage 2 at learning rate 0
+# leaves the VLM as Stage 1 handed it over, so the hand-over can be checked exactly.
+SHARED_RUN = ("optim.stage1.max_steps=3", "optim.stage1.lr=0.01", "optim.stage2.lr=0.0")
 
-def test_smoke_run(tmp_path) -> None:
+
+@pytest.fixture(scope="module")
+def shared_run(tmp_path_factory) -> tuple[Path, str]:
+    """One smoke run that the tests of this file read (each changes only a copy): its folder and its stdout."""
+    root = tmp_path_factory.mktemp("smoke")
+    return root / "run", smoke(root, *SHARED_RUN).stdout
+
+
+def _copy(shared_run: tuple[Path, str], tmp_path: Path) -> Path:
     run_dir = tmp_path / "run"
-    # Stage 2 at learning rate 0 leaves the VLM as Stage 1 handed it over, so the hand-over can be checked exactly.
-    out = smoke(tmp_path, "optim.stage2.lr=0.0")
+    shutil.copytree(shared_run[0], run_dir)
+    return run_dir
+
+
+def test_smoke_run(shared_run, tmp_path) -> None:
+    run_dir, out = shared_run
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert metrics["val"]["count"] == 12 and 0 < metrics["val_occluded"]["count"] <= 12
     for subset in ("val", "val_occluded"):
@@ -32,7 +50,7 @@ def test_smoke_run(tmp_path) -> None:
     assert set(metrics["by_family"]) <= {"landmark", "ego", "layout"} and metrics["by_relation"]
     predictions = [json.loads(line) for line in (run_dir / "eval" / "predictions.jsonl").read_text().splitlines()]
     assert len(predictions) == 12 and set(predictions[0]) == {"sample_id", "pred_xy", "target_xy", "occluded"}
-    assert "geo_acc_mean" in (run_dir / "eval" / "table.md").read_text() and "geo_acc_mean" in out.stdout
+    assert "geo_acc_mean" in (run_dir / "eval" / "table.md").read_text() and "geo_acc_mean" in out
     assert {p.name for p in (run_dir / "eval" / "viz").glob("*.png")} == {"best.png", "median.png", "worst.png"}
     for stage in ("stage1", "stage2"):
         assert (run_dir / stage / "checkpoints" / "last.ckpt").is_file()
@@ -43,16 +61,15 @@ def test_smoke_run(tmp_path) -> None:
     stage1 = torch.load(run_dir / "stage1" / "checkpoints" / "last.ckpt", weights_only=True, map_location="cpu")
     handed_over = {k.removeprefix("vlm."): v for k, v in stage1["state_dict"].items() if k.startswith("vlm.")}
     assert handed_over and all(torch.equal(module.model.vlm.state_dict()[k], v) for k, v in handed_over.items())
-    assert "skipping" in smoke(tmp_path, "optim.stage2.lr=0.0").stdout
+    assert "skipping" in smoke(tmp_path, *SHARED_RUN, f"hydra.run.dir={run_dir}").stdout
 
 
-def test_resume_and_eval_give_the_same_metrics(tmp_path) -> None:
-    run_dir = tmp_path / "run"
-    smoke(tmp_path)
+def test_resume_and_eval_give_the_same_metrics(shared_run, tmp_path) -> None:
+    run_dir = _copy(shared_run, tmp_path)
     metrics = json.loads((run_dir / "metrics.json").read_text())
     # Resume: both stages are finished, so each ends at once from its last.ckpt and the evaluation repeats exactly.
     (run_dir / "metrics.json").unlink()
-    resumed = smoke(tmp_path, "ckpt_path=last")
+    resumed = smoke(tmp_path, *SHARED_RUN, "ckpt_path=last")
     assert "stage1: resuming" in resumed.stdout and "stage2: resuming" in resumed.stdout
     again = json.loads((run_dir / "metrics.json").read_text())
     assert again["val"] == metrics["val"] and again["val_occluded"] == metrics["val_occluded"]
@@ -68,13 +85,12 @@ def test_resume_and_eval_give_the_same_metrics(tmp_path) -> None:
     assert outputs[0]["val"] == outputs[1]["val"] == metrics["val"]
 
 
-def test_export_reload_and_merge(tmp_path) -> None:
+def test_export_reload_and_merge(shared_run, tmp_path) -> None:
     from beacon.data.datamodule import collate
     from beacon.data.store import open_split
     from beacon.lit.export import export, export_merged, load_export
 
-    run_dir = tmp_path / "run"
-    smoke(tmp_path, "optim.stage1.max_steps=3", "optim.stage1.lr=0.01")
+    run_dir = _copy(shared_run, tmp_path)
     beacon("export", f"ckpt={run_dir / 'stage1/checkpoints/last.ckpt'}")
     from safetensors.torch import load_file
 
