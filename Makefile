@@ -42,6 +42,7 @@ bench: setup
 	$(PY) experiments/benchmarks/loader.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/data_build.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/train_step.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/voxelize.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/predictor.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/scaling.py --write docs/benchmarks.md
 
