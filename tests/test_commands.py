@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 import yaml
 from omegaconf import OmegaConf
@@ -16,6 +17,8 @@ from beacon.config import CONFIG_DIR, compose
 from beacon.lit.stages import Stage2Module
 from tests import processes
 from tests.lit.conftest import beacon
+
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
 
 def _fails(module: str, *arguments: str) -> str:

@@ -17,6 +17,8 @@ from beacon.data import open_split
 from beacon.geometry import BEVGrid, project_points, rig
 from tests import processes
 
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
+
 
 @pytest.fixture(scope="module")
 def val(tiny_dataset):

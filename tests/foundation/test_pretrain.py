@@ -17,6 +17,8 @@ from beacon.models.image_branch.timm import TimmImageBranch
 from tests.lit.conftest import beacon
 from tests.reliability.test_kill_and_resume import _kill_after_first_checkpoint
 
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
+
 ARCH = "test_resnet.r160_in1k"
 
 

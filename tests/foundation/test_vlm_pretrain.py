@@ -20,6 +20,8 @@ from beacon.models.vlm.internvl_hf import InternVLHF
 from beacon.models.vlm.tokenizer import IMAGE_TOKEN, NAV_TOKEN
 from tests.lit.conftest import beacon
 
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
+
 SHAPE = {"patch_size": 14, "downsample_ratio": 0.5, "vision_width": 32, "vision_layers": 1, "text_width": 32}
 SHAPE |= {"text_layers": 1, "heads": 2}
 

@@ -7,11 +7,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from beacon.data.datamodule import collate
 from beacon.data.store import open_split
 from beacon.geometry import BEVGrid
+
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
 PROBE = Path(__file__).resolve().parents[2] / "experiments" / "grounding" / "probe.py"
 

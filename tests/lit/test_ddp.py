@@ -6,8 +6,12 @@ from __future__ import annotations
 import json
 import sys
 
+import pytest
+
 from tests import processes
 from tests.lit.conftest import beacon, smoke
+
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
 
 def test_ddp_smoke_metrics_equal_single_process(tmp_path) -> None:

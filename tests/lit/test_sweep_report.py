@@ -11,6 +11,8 @@ import pytest
 
 from tests.lit.conftest import beacon, shared_data_dir
 
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
+
 
 def test_sweep_resume_and_report(tmp_path) -> None:
     sweep = tmp_path / "sweep"

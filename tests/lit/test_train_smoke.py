@@ -14,6 +14,8 @@ from beacon.lit.stages import Stage2Module
 from beacon.metrics.evaluation import TABLE_KEYS
 from tests.lit.conftest import beacon, shared_data_dir, smoke
 
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
+
 # Stage 1 at a large rate for 3 steps moves LoRA B off zero (the export test checks it); Stage 2 at learning rate 0
 # leaves the VLM as Stage 1 handed it over, so the hand-over can be checked exactly.
 SHARED_RUN = ("optim.stage1.max_steps=3", "optim.stage1.lr=0.01", "optim.stage2.lr=0.0")

@@ -8,10 +8,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from tests.lit.conftest import beacon, shared_data_dir
 from tests.processes import wait_on_progress
+
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
 
 def _options() -> list[str]:

@@ -8,9 +8,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 import torch
 
 from tests.lit.conftest import smoke
+
+pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
 OPTIONS = ("optim.stage1.max_steps=6", "optim.stage2.max_steps=6", "train_images.every_n_steps=0")
 
