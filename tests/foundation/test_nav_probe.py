@@ -1,0 +1,46 @@
+"""experiments/foundation/nav_probe.py: the ego targets' labels and the linear probe on F_NAV."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
+
+from nav_probe import DISTANCES, EGO_ANGLES, label_of, linear_probe
+
+
+def test_an_ego_instruction_names_its_relation_and_distance_class_and_its_ideal_point():
+    index, x, y = label_of({"instruction": "turn to your left and walk 2.5 meters", "relation": "turn left"})
+    assert index == 1 * len(DISTANCES) + 1  # the second relation, the second distance
+    assert (x, y) == pytest.approx((0.0, 2.5), abs=1e-9)
+    index, x, y = label_of({"instruction": "go 3 meters behind you", "relation": "turn around"})
+    assert index == list(EGO_ANGLES).index("turn around") * len(DISTANCES) + DISTANCES.index(3.0)
+    assert (x, y) == pytest.approx((-3.0, 3.0 * math.sin(math.pi)), abs=1e-9)
+
+
+def _features(labels: torch.Tensor, informative: bool, generator: torch.Generator) -> torch.Tensor:
+    noise = torch.randn(len(labels), 24, generator=generator)
+    if not informative:
+        return noise
+    return noise + 6.0 * torch.nn.functional.one_hot(labels, 24).float()
+
+
+def test_the_probe_reads_features_that_carry_the_class_and_not_features_that_do_not():
+    generator = torch.Generator().manual_seed(0)
+    classes = len(EGO_ANGLES) * len(DISTANCES)
+    train_y = torch.randint(0, classes, (800,), generator=generator)
+    test_y = torch.randint(0, classes, (400,), generator=generator)
+    separable = linear_probe(
+        _features(train_y, True, generator), train_y, _features(test_y, True, generator), test_y, classes
+    )
+    assert separable == pytest.approx({"target": 100.0, "relation": 100.0, "distance": 100.0}, abs=1.0)
+    blind = linear_probe(
+        _features(train_y, False, generator), train_y, _features(test_y, False, generator), test_y, classes
+    )
+    # chance: 1/16 of the targets, 1/4 of the relations and distances
+    assert blind["target"] < 15.0 and blind["relation"] < 40.0 and blind["distance"] < 40.0
