@@ -54,7 +54,7 @@ def label_of(sample: dict) -> tuple[int, float, float]:
 def nav_states(model, dataset, indices: list[int], batch_size: int = 32) -> torch.Tensor:
     """F_NAV (N, D) of the samples ``indices``."""
     states = []
-    for start in tqdm(range(0, len(indices), batch_size), desc="F_NAV", leave=False):
+    for start in tqdm(range(0, len(indices), batch_size), desc="F_NAV", leave=False, disable=None):
         batch = collate([dataset[i] for i in indices[start : start + batch_size]])
         states.append(model.vlm(batch).nav.float())
     return torch.cat(states)
