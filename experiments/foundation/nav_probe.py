@@ -25,39 +25,40 @@ from tqdm import tqdm
 from beacon.data.datamodule import collate
 from beacon.data.store import open_split
 from beacon.lit.checkpoint import load_stage2
+from beacon.sim.procedural.instructions import EGO_DISTANCES_M, EGO_TURNS
 
-EGO_ANGLES = {"straight": 0.0, "turn left": math.pi / 2, "turn right": -math.pi / 2, "turn around": math.pi}
-DISTANCES = (2.0, 2.5, 3.0, 3.5)
 THRESHOLDS_M = (0.5, 1.0, 1.5)
 
 
-def ego_samples(dataset, limit: int | None) -> list[int]:
-    """Indices of the dataset's first ``limit`` ego samples (all without a limit)."""
-    indices = []
+def ego_samples(dataset, limit: int | None) -> list[dict]:
+    """The dataset's first ``limit`` ego samples (all without a limit), each read once."""
+    samples = []
     for index in range(len(dataset)):
-        if limit and len(indices) == limit:
+        if limit and len(samples) == limit:
             break
-        if dataset[index]["family"] == "ego":
-            indices.append(index)
-    return indices
+        sample = dataset[index]
+        if sample["family"] == "ego":
+            samples.append(sample)
+    return samples
 
 
 def label_of(sample: dict) -> tuple[int, float, float]:
     """(class index among relation × distance, ideal x, ideal y in the agent frame) of an ego sample."""
     distance = float(re.search(r"(\d+(?:\.\d+)?) meters", sample["instruction"]).group(1))
-    angle = EGO_ANGLES[sample["relation"]]
-    index = list(EGO_ANGLES).index(sample["relation"]) * len(DISTANCES) + DISTANCES.index(distance)
+    angle = EGO_TURNS[sample["relation"]]
+    index = list(EGO_TURNS).index(sample["relation"]) * len(EGO_DISTANCES_M) + EGO_DISTANCES_M.index(distance)
     return index, distance * math.cos(angle), distance * math.sin(angle)
 
 
+def batches_of(samples: list[dict], batch_size: int = 32) -> list[dict]:
+    """The samples collated into batches, once, for every run's forward passes."""
+    return [collate(samples[start : start + batch_size]) for start in range(0, len(samples), batch_size)]
+
+
 @torch.no_grad()
-def nav_states(model, dataset, indices: list[int], batch_size: int = 32) -> torch.Tensor:
-    """F_NAV (N, D) of the samples ``indices``."""
-    states = []
-    for start in tqdm(range(0, len(indices), batch_size), desc="F_NAV", leave=False, disable=None):
-        batch = collate([dataset[i] for i in indices[start : start + batch_size]])
-        states.append(model.vlm(batch).nav.float())
-    return torch.cat(states)
+def nav_states(model, batches: list[dict]) -> torch.Tensor:
+    """F_NAV (N, D) of the batches' samples."""
+    return torch.cat([model.vlm(batch).nav.float() for batch in tqdm(batches, desc="F_NAV", leave=False, disable=None)])
 
 
 def linear_probe(train_x, train_y, test_x, test_y, classes: int, steps: int = 500) -> dict[str, float]:
@@ -81,7 +82,7 @@ def linear_probe(train_x, train_y, test_x, test_y, classes: int, steps: int = 50
     def share(hit: torch.Tensor) -> float:
         return 100.0 * hit.float().mean().item()
 
-    parts = len(DISTANCES)
+    parts = len(EGO_DISTANCES_M)
     return {
         "target": share(predicted == test_y),
         "relation": share(predicted // parts == test_y // parts),
@@ -97,17 +98,17 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     torch.manual_seed(0)
-    train, val = open_split(args.data, "train"), open_split(args.data, "val")
-    train_indices = ego_samples(train, args.train_limit)
-    val_indices = ego_samples(val, None)
-    train_labels = torch.tensor([label_of(train[i])[0] for i in train_indices])
-    val_info = [(label_of(val[i]), val[i]["target_xy"]) for i in val_indices]
+    train = ego_samples(open_split(args.data, "train"), args.train_limit)
+    val = ego_samples(open_split(args.data, "val"), None)
+    train_labels = torch.tensor([label_of(sample)[0] for sample in train])
+    val_info = [(label_of(sample), sample["target_xy"]) for sample in val]
     val_labels = torch.tensor([label for (label, _, _), _ in val_info])
     gaps = torch.tensor([math.dist((x, y), target) for (_, x, y), target in val_info])
+    train_batches, val_batches = batches_of(train), batches_of(val)
     result = {
-        "val_ego_samples": len(val_indices),
-        "train_ego_samples": len(train_indices),
-        "classes": len(EGO_ANGLES) * len(DISTANCES),
+        "val_ego_samples": len(val),
+        "train_ego_samples": len(train),
+        "classes": len(EGO_TURNS) * len(EGO_DISTANCES_M),
         "most_common_class": 100.0 * val_labels.bincount().max().item() / len(val_labels),
         "ideal_point_within_m": {f"{t:g}": 100.0 * (gaps <= t).float().mean().item() for t in THRESHOLDS_M},
         "runs": {},
@@ -115,9 +116,9 @@ def main() -> None:
     for run in args.runs:
         model = load_stage2(run / "stage2" / "checkpoints" / "last.ckpt").model.eval()
         scores = linear_probe(
-            nav_states(model, train, train_indices),
+            nav_states(model, train_batches),
             train_labels,
-            nav_states(model, val, val_indices),
+            nav_states(model, val_batches),
             val_labels,
             result["classes"],
         )

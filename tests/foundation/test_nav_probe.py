@@ -11,15 +11,17 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from nav_probe import DISTANCES, EGO_ANGLES, label_of, linear_probe
+from nav_probe import label_of, linear_probe
+
+from beacon.sim.procedural.instructions import EGO_DISTANCES_M, EGO_TURNS
 
 
 def test_an_ego_instruction_names_its_relation_and_distance_class_and_its_ideal_point():
     index, x, y = label_of({"instruction": "turn to your left and walk 2.5 meters", "relation": "turn left"})
-    assert index == 1 * len(DISTANCES) + 1  # the second relation, the second distance
+    assert index == 1 * len(EGO_DISTANCES_M) + 1  # the second relation, the second distance
     assert (x, y) == pytest.approx((0.0, 2.5), abs=1e-9)
     index, x, y = label_of({"instruction": "go 3 meters behind you", "relation": "turn around"})
-    assert index == list(EGO_ANGLES).index("turn around") * len(DISTANCES) + DISTANCES.index(3.0)
+    assert index == list(EGO_TURNS).index("turn around") * len(EGO_DISTANCES_M) + EGO_DISTANCES_M.index(3.0)
     assert (x, y) == pytest.approx((-3.0, 3.0 * math.sin(math.pi)), abs=1e-9)
 
 
@@ -30,9 +32,14 @@ def _features(labels: torch.Tensor, informative: bool, generator: torch.Generato
     return noise + 6.0 * torch.nn.functional.one_hot(labels, 24).float()
 
 
+def _relation_only(labels: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """Features that name a target's relation and nothing of its distance."""
+    return _features(labels // len(EGO_DISTANCES_M), True, generator)
+
+
 def test_the_probe_reads_features_that_carry_the_class_and_not_features_that_do_not():
     generator = torch.Generator().manual_seed(0)
-    classes = len(EGO_ANGLES) * len(DISTANCES)
+    classes = len(EGO_TURNS) * len(EGO_DISTANCES_M)
     train_y = torch.randint(0, classes, (800,), generator=generator)
     test_y = torch.randint(0, classes, (400,), generator=generator)
     separable = linear_probe(
@@ -44,3 +51,7 @@ def test_the_probe_reads_features_that_carry_the_class_and_not_features_that_do_
     )
     # chance: 1/16 of the targets, 1/4 of the relations and distances
     assert blind["target"] < 15.0 and blind["relation"] < 40.0 and blind["distance"] < 40.0
+    relation_only = linear_probe(
+        _relation_only(train_y, generator), train_y, _relation_only(test_y, generator), test_y, classes
+    )
+    assert relation_only["relation"] > 99.0 and relation_only["distance"] < 40.0

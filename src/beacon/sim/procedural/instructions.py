@@ -28,6 +28,9 @@ from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
 from beacon.sim.procedural.scene import Scene, SceneObject
 
 SNAP_M = 0.45
+#: The turn of each ego relation (radians, counter-clockwise from the agent's heading) and the distances it moves.
+EGO_TURNS: dict[str, float] = {"straight": 0.0, "turn left": np.pi / 2, "turn right": -np.pi / 2, "turn around": np.pi}
+EGO_DISTANCES_M: tuple[float, ...] = (2.0, 2.5, 3.0, 3.5)
 
 TEMPLATES: dict[str, tuple[str, ...]] = {
     "behind": (
@@ -240,9 +243,8 @@ class InstructionGenerator:
 
     # ---- ego-centric directions ----------------------------------------------------------------------------
     def ego(self, relation: str) -> Candidate | None:
-        angle = {"straight": 0.0, "turn left": np.pi / 2, "turn right": -np.pi / 2, "turn around": np.pi}[relation]
-        distance = float(self.rng.choice([2.0, 2.5, 3.0, 3.5]))
-        heading = self.yaw + angle
+        distance = float(self.rng.choice(EGO_DISTANCES_M))
+        heading = self.yaw + EGO_TURNS[relation]
         point = self.position + distance * np.array([np.cos(heading), np.sin(heading)])
         target = self.snap(point)
         if target is None:
