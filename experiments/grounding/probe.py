@@ -19,6 +19,7 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
                                              # a wider stem; score 1200 train samples too; keep the weights
     python experiments/grounding/probe.py ... --categories   # + the simulator's category labels (an oracle input)
     python experiments/grounding/probe.py ... --match-scale 8   # a sharper referent match (learns much faster)
+    python experiments/grounding/probe.py ... --text tiny_vlm   # the tiny VLM's causal language model reads the words
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 import torch
 from torch import nn
 from tqdm import tqdm
+from transformers import Qwen2Model
 
 from beacon.data.datamodule import collate
 from beacon.data.store import open_split
@@ -49,6 +51,7 @@ from beacon.models.image_branch.lift import lift_to_bev
 from beacon.models.kinds import FusionOutput, HeadOutput
 from beacon.models.loss.referent_cross_entropy import referent_loss
 from beacon.models.loss.region_bce import RegionBCELoss
+from beacon.models.vlm.tiny import language_config
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
 
@@ -229,6 +232,22 @@ class TextEncoder(nn.Module):
         return hidden[torch.arange(len(ids)), nav_index], hidden, mask
 
 
+class LanguageModelText(nn.Module):
+    """The tiny VLM's language model (Qwen2: causal attention, rotary positions; ``vlm=tiny``'s shapes) on the words
+    alone, random init. ids (B, T) -> nav (B, D), hidden (B, T, D), mask (B, T) bool."""
+
+    def __init__(self, vocabulary: int, width: int = 256, layers: int = 2, heads: int = 4) -> None:
+        super().__init__()
+        self.model = Qwen2Model(language_config(width, layers, heads, vocabulary))
+
+    def forward(self, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
+        hidden = self.model(input_ids=ids, attention_mask=mask.long()).last_hidden_state
+        return hidden[torch.arange(len(ids)), nav_index], hidden, mask
+
+
+TEXT_ENCODERS = {"encoder": TextEncoder, "tiny_vlm": LanguageModelText}
+
+
 class Probe(nn.Module):
     """lifted F_BEV (B, 14 or 28, G, G) + instruction ids -> HeadOutput (heatmap logits (B, G, G), the referent).
 
@@ -249,6 +268,7 @@ class Probe(nn.Module):
         width: int = 128,
         bev_channels: int = 32,
         match_scale: float | None = None,
+        text: str = "encoder",
     ):
         super().__init__()
         self.colour = colour
@@ -262,7 +282,7 @@ class Probe(nn.Module):
         for dilation in dilations:
             stem += [nn.ReLU(), nn.Conv2d(bev_channels, bev_channels, 3, padding=dilation, dilation=dilation)]
         self.stem = nn.Sequential(*stem)
-        self.text = TextEncoder(vocabulary, width)
+        self.text = TEXT_ENCODERS[text](vocabulary, width)
         options = {} if match_scale is None else {"match_scale": match_scale}  # fusion=referent's only
         self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m, **options)
 
@@ -403,6 +423,13 @@ def main() -> None:
     parser.add_argument(
         "--train-eval", type=int, default=0, help="also score the first N train samples (does the probe underfit?)"
     )
+    parser.add_argument(
+        "--text",
+        choices=sorted(TEXT_ENCODERS),
+        default="encoder",
+        help="the instruction's reader: a bidirectional encoder, or the tiny VLM's causal language model (words only)",
+    )
+    parser.add_argument("--text-width", type=int, default=128, help="the instruction reader's width")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="write the scores as JSON here")
     parser.add_argument("--save", default=None, help="write the trained probe's state dict here (torch.save)")
@@ -433,6 +460,8 @@ def main() -> None:
         dilations=tuple(args.dilations),
         bev_channels=args.stem_channels,
         match_scale=args.match_scale,
+        text=args.text,
+        width=args.text_width,
     )
     if args.load:
         model.load_state_dict(torch.load(args.load))

@@ -143,6 +143,22 @@ def test_located_by_category_counts_each_named_objects_samples() -> None:
     }
 
 
+def test_the_language_model_reader_is_causal_and_summarises_at_nav() -> None:
+    from probe import LanguageModelText
+
+    torch.manual_seed(0)
+    reader = LanguageModelText(vocabulary=50, width=32).eval()
+    ids = torch.tensor([[5, 6, 7, 8, 9, 0], [5, 6, 7, 8, 9, 0]])
+    mask = torch.tensor([[True] * 5 + [False], [True] * 5 + [False]])
+    changed = ids.clone()
+    changed[1, 3] = 20  # a later word: the states before it cannot see it, the summary at [NAV] (position 4) does
+    with torch.no_grad():
+        nav, hidden, _ = reader(torch.cat([ids[:1], changed[1:]]), mask, torch.tensor([4, 4]))
+    assert torch.allclose(hidden[0, :3], hidden[1, :3], atol=1e-6)
+    assert not torch.allclose(hidden[0, 3], hidden[1, 3], atol=1e-4)
+    assert torch.equal(nav, hidden[:, 4]) and not torch.allclose(nav[0], nav[1], atol=1e-4)
+
+
 def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_same(tmp_path, tiny_dataset) -> None:
     out, again, weights = tmp_path / "probe.json", tmp_path / "again.json", tmp_path / "probe.pt"
     base = [sys.executable, str(PROBE), "--root", str(tiny_dataset)]

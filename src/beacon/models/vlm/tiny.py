@@ -15,6 +15,21 @@ from beacon.models.vlm.tokenizer import IMAGE_TOKEN, build_tokenizer
 from beacon.registry import register
 
 
+def language_config(width: int, layers: int, heads: int, vocabulary: int) -> Qwen2Config:
+    """The tiny preset's Qwen2 language model: ``width`` wide, ``layers`` deep, grouped-query attention with half
+    as many key/value heads, an MLP twice as wide, untied output embeddings."""
+    return Qwen2Config(
+        hidden_size=width,
+        num_hidden_layers=layers,
+        num_attention_heads=heads,
+        num_key_value_heads=max(1, heads // 2),
+        intermediate_size=2 * width,
+        vocab_size=vocabulary,
+        max_position_embeddings=1024,
+        tie_word_embeddings=False,
+    )
+
+
 @register("vlm", "tiny")
 class TinyVLM(EgoAlignedVLM):
     """A few-layer InternVL (InternViT-style vision tower + Qwen2 language model) built from scratch; the
@@ -47,16 +62,7 @@ class TinyVLM(EgoAlignedVLM):
             image_size=[image_size, image_size],
             patch_size=[patch_size, patch_size],
         )
-        text = Qwen2Config(
-            hidden_size=text_width,
-            num_hidden_layers=text_layers,
-            num_attention_heads=heads,
-            num_key_value_heads=max(1, heads // 2),
-            intermediate_size=2 * text_width,
-            vocab_size=len(tokenizer),
-            max_position_embeddings=1024,
-            tie_word_embeddings=False,
-        )
+        text = language_config(text_width, text_layers, heads, len(tokenizer))
         config = InternVLConfig(
             vision_config=vision.to_dict(),
             text_config=text.to_dict(),
