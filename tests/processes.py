@@ -3,9 +3,13 @@ test take longer; a child fails the test when it dies before it is done or when 
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import json
 import os
+import signal
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Iterable, Sequence
@@ -60,14 +64,126 @@ def wait_on_progress(
         raise
 
 
+class ForkedChild:
+    """A child forked by the zygote (tests/zygote.py), with the part of ``subprocess.Popen`` the tests use:
+    ``args``, ``returncode``, ``poll``, ``wait``, ``kill``. Its status is the file it writes as it exits; a child
+    gone without one was killed (``-SIGKILL``)."""
+
+    def __init__(self, args: Sequence[str], pid: int, status: Path) -> None:
+        self.args, self.pid, self.status, self.returncode = list(args), pid, status, None
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            if self.status.is_file() and self.status.read_text():
+                self.returncode = int(self.status.read_text())
+            elif not _alive(self.pid):
+                self.returncode = int(self.status.read_text()) if self.status.is_file() else -signal.SIGKILL
+        return self.returncode
+
+    def wait(self) -> int:
+        while self.poll() is None:
+            time.sleep(POLL_S)
+        while _alive(self.pid):  # its status is written; let it finish exiting
+            time.sleep(POLL_S)
+        return self.returncode
+
+    def kill(self) -> None:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGKILL)
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` still runs (the zygote ignores SIGCHLD, so the kernel reaps its children at once)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+class Zygote:
+    """One warm parent per test process (tests/zygote.py) that forks ``python -m beacon.<command>`` children with
+    the heavy imports already done. Used only where a fork is indistinguishable from a fresh interpreter: the
+    command is ``sys.executable -m beacon...`` and the environment is the one the zygote started in."""
+
+    def __init__(self) -> None:
+        self.environment = _environment()
+        self.process = subprocess.Popen(
+            [sys.executable, str(Path(__file__).with_name("zygote.py"))],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        atexit.register(self.close)
+
+    def takes(self, command: Sequence[str], popen: dict) -> bool:
+        return (
+            len(command) >= 3
+            and command[0] == sys.executable
+            and command[1] == "-m"
+            and command[2].startswith("beacon.")
+            and set(popen) <= {"cwd"}
+            and _environment() == self.environment
+            and self.process.poll() is None
+        )
+
+    def start(self, command: Sequence[str], stdout: Path, stderr: Path, cwd: str | Path | None = None) -> ForkedChild:
+        status = stdout.with_name(stdout.name + ".status")
+        request = {
+            "module": command[2],
+            "arguments": list(command[3:]),
+            "cwd": str(Path(cwd or os.getcwd()).resolve()),
+            "env": dict(os.environ),
+            "stdout": str(stdout),
+            "stderr": str(stderr),
+            "status": str(status),
+        }
+        self.process.stdin.write(json.dumps(request) + "\n")
+        self.process.stdin.flush()
+        return ForkedChild(command, int(self.process.stdout.readline()), status)
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            self.process.stdin.close()
+            self.process.wait()
+        self.process.stdout.close()
+
+
+def _environment() -> dict[str, str]:
+    """The environment without the variable pytest changes for every test."""
+    return {k: v for k, v in os.environ.items() if k != "PYTEST_CURRENT_TEST"}
+
+
+_ZYGOTE: list[Zygote] = []
+
+
+def zygote() -> Zygote | None:
+    """This test process's zygote, started on first use; None when ``BEACON_TEST_ZYGOTE=0`` turns forking off."""
+    if not _ZYGOTE and os.environ.get("BEACON_TEST_ZYGOTE", "1") != "0":
+        _ZYGOTE.append(Zygote())
+    return _ZYGOTE[0] if _ZYGOTE else None
+
+
+def start(command: Sequence[str], stdout: Path, stderr: Path, **popen) -> subprocess.Popen | ForkedChild:
+    """Start ``command`` with its output into the files ``stdout`` and ``stderr`` (the same file is fine): forked
+    by the zygote where it can be (see :class:`Zygote`), otherwise ``subprocess.Popen(command, **popen)``."""
+    warm = zygote()
+    if warm is not None and warm.takes(command, popen):
+        stdout.touch()
+        stderr.touch()
+        return warm.start(command, stdout, stderr, **popen)
+    with open(stdout, "ab") as out, open(stderr, "ab") as err:
+        return subprocess.Popen(command, stdout=out, stderr=err, **popen)
+
+
 def run(command: Sequence[str], watch: Sequence[Path] = (), **popen) -> subprocess.CompletedProcess:
     """``subprocess.run(command, capture_output=True, text=True, **popen)`` waited on by its progress: its stdout,
     its stderr and the files under ``watch`` (see ``wait_on_progress``)."""
     with tempfile.TemporaryDirectory() as folder:
         stdout, stderr = Path(folder, "stdout"), Path(folder, "stderr")
-        with open(stdout, "wb") as out, open(stderr, "wb") as err:
-            process = subprocess.Popen(command, stdout=out, stderr=err, **popen)
+        process = start(command, stdout, stderr, **popen)
         wait_on_progress(process, stderr, (stdout, *watch))
+        process.wait()
         return subprocess.CompletedProcess(command, process.returncode, stdout.read_text(), stderr.read_text())
 
 

@@ -34,3 +34,32 @@ def test_a_child_that_stops_writing_is_killed_and_fails(tmp_path, monkeypatch) -
     with pytest.raises(AssertionError, match="wrote nothing for 1 s"):
         processes.wait_on_progress(process, tmp_path / "log", [tmp_path], until=tmp_path / "never")
     assert process.returncode == -signal.SIGKILL
+
+
+def test_a_forked_command_gives_what_a_fresh_interpreter_gives(tmp_path) -> None:
+    for arguments in (["beacon.registry", "json=true"], ["beacon.eval", "--cfg", "job", "split=train"]):
+        command = [sys.executable, "-m", *arguments]
+        assert processes.zygote().takes(command, {"cwd": tmp_path})
+        forked = processes.run(command, cwd=tmp_path)
+        fresh = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path)
+        assert (forked.returncode, forked.stdout, forked.stderr) == (fresh.returncode, fresh.stdout, fresh.stderr)
+    assert fresh.returncode == 0 and "split: train" in fresh.stdout
+
+
+def test_the_zygote_leaves_other_commands_and_other_environments_to_a_fresh_interpreter(monkeypatch) -> None:
+    warm = processes.zygote()
+    assert not warm.takes([sys.executable, "-c", "pass"], {})
+    assert not warm.takes([sys.executable, "-m", "beacon.eval"], {"env": {}})
+    monkeypatch.setenv("BEACON_SOMETHING", "1")
+    assert not warm.takes([sys.executable, "-m", "beacon.eval"], {})
+
+
+def test_a_forked_child_that_stops_writing_is_killed_and_fails(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(processes, "STALL_S", 1.0)
+    log = tmp_path / "log"
+    log.touch()
+    child = processes.zygote().start([sys.executable, "-m", "timeit", "import time; time.sleep(600)"], log, log)
+    assert isinstance(child, processes.ForkedChild) and child.poll() is None
+    with pytest.raises(AssertionError, match="wrote nothing for 1 s"):
+        processes.wait_on_progress(child, log, [tmp_path], until=tmp_path / "never")
+    assert child.wait() == -signal.SIGKILL

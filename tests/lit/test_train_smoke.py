@@ -17,8 +17,15 @@ from tests.lit.conftest import beacon, shared_data_dir, smoke
 pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
 # Stage 1 at a large rate for 3 steps moves LoRA B off zero (the export test checks it); Stage 2 at learning rate 0
-# leaves the VLM as Stage 1 handed it over, so the hand-over can be checked exactly.
-SHARED_RUN = ("optim.stage1.max_steps=3", "optim.stage1.lr=0.01", "optim.stage2.lr=0.0")
+# leaves the VLM as Stage 1 handed it over, so the hand-over can be checked exactly. The Stage-2 heatmap pictures,
+# off in the smoke experiment, are on here (two samples, at the start and the end).
+SHARED_RUN = (
+    "optim.stage1.max_steps=3",
+    "optim.stage1.lr=0.01",
+    "optim.stage2.lr=0.0",
+    "train_images.every_n_steps=5",
+    "train_images.samples=2",
+)
 
 
 @pytest.fixture(scope="module")
@@ -56,6 +63,8 @@ def test_smoke_run(shared_run, tmp_path) -> None:
     assert {p.name for p in (run_dir / "eval" / "viz").glob("*.png")} == {"best.png", "median.png", "worst.png"}
     for stage in ("stage1", "stage2"):
         assert (run_dir / stage / "checkpoints" / "last.ckpt").is_file()
+    pictures = {p.name for p in (run_dir / "stage2" / "images").iterdir()}
+    assert pictures == {"step_000000.png", "step_000002.png", "final_0.png", "final_1.png"}
     # The checkpoint rebuilds the exact model from the config saved in it, without Hydra.
     checkpoint = torch.load(run_dir / "stage2" / "checkpoints" / "last.ckpt", weights_only=True, map_location="cpu")
     module = Stage2Module(**checkpoint["hyper_parameters"])
@@ -118,7 +127,7 @@ def test_export_reload_and_merge(shared_run, tmp_path) -> None:
 
 def test_max_steps_decide_a_stage_and_an_epoch_limit_that_ends_it_first_warns(tmp_path) -> None:
     # 32 train samples at batch 4: 8 steps an epoch, 12 asked for.
-    common = ("stages=[stage2]", "optim.stage2.max_steps=12", "train_images.every_n_steps=0")
+    common = ("stages=[stage2]", "optim.stage2.max_steps=12")
     by_steps = smoke(tmp_path, *common, f"hydra.run.dir={tmp_path / 'steps'}")
     assert "stage2     12 steps" in by_steps.stdout and "stopped at step" not in by_steps.stderr
     by_epochs = smoke(tmp_path, *common, "trainer.max_epochs=1", f"hydra.run.dir={tmp_path / 'epochs'}")

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -12,7 +11,7 @@ import pytest
 import torch
 
 from tests.lit.conftest import beacon, shared_data_dir
-from tests.processes import wait_on_progress
+from tests.processes import start, wait_on_progress
 
 pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
@@ -23,10 +22,9 @@ def _options() -> list[str]:
         f"paths.data_dir={shared_data_dir()}",
         "trainer.deterministic=true",
         "trainer.max_epochs=-1",
-        "optim.stage1.max_steps=40",  # 5 epochs of the 8-batch smoke split: kills land mid-epoch, resumes cross epochs
-        "optim.stage2.max_steps=20",
+        "optim.stage1.max_steps=24",  # 3 epochs of the 8-batch smoke split: kills land mid-epoch, resumes cross epochs
+        "optim.stage2.max_steps=12",
         "checkpoint.every_n_steps=5",
-        "train_images.every_n_steps=0",
     ]
 
 
@@ -34,8 +32,7 @@ def _kill_after_first_checkpoint(command: list[str], run: Path, stage: str, log:
     """Start the run, SIGKILL it as soon as ``run/<stage>/checkpoints/last.ckpt`` exists; return the global step
     that checkpoint holds. Waits on the run's progress: its log, its folder."""
     checkpoint = run / stage / "checkpoints" / "last.ckpt"
-    with open(log, "ab") as handle:
-        process = subprocess.Popen(command, stdout=handle, stderr=subprocess.STDOUT)
+    process = start(command, log, log)
     wait_on_progress(process, log, [run], until=checkpoint)
     process.kill()
     process.wait()
@@ -51,9 +48,9 @@ def test_sigkill_in_both_stages_then_resume_gives_the_uninterrupted_metrics(tmp_
     command = [sys.executable, "-m", "beacon.train", *options, f"hydra.run.dir={run}", "ckpt_path=last"]
     log = tmp_path / "killed.log"
     stage1_step = _kill_after_first_checkpoint(command, run, "stage1", log)
-    assert 0 < stage1_step < 40 and stage1_step % 8 != 0, f"stage 1 killed at step {stage1_step}: not mid-epoch"
+    assert 0 < stage1_step < 24 and stage1_step % 8 != 0, f"stage 1 killed at step {stage1_step}: not mid-epoch"
     stage2_step = _kill_after_first_checkpoint(command, run, "stage2", log)
-    assert 0 < stage2_step < 20
+    assert 0 < stage2_step < 12
     assert not (run / "metrics.json").exists()
     resumed = beacon("train", *options, f"hydra.run.dir={run}", "ckpt_path=last")
     assert "stage2: resuming" in resumed.stdout
@@ -63,6 +60,6 @@ def test_sigkill_in_both_stages_then_resume_gives_the_uninterrupted_metrics(tmp_
         assert metrics[block] == reference[block], block
     stage2 = torch.load(run / "stage2" / "checkpoints" / "last.ckpt", weights_only=True, map_location="cpu")
     expected = torch.load(tmp_path / "reference" / "stage2" / "checkpoints" / "last.ckpt", weights_only=True)
-    assert stage2["global_step"] == expected["global_step"] == 20
+    assert stage2["global_step"] == expected["global_step"] == 12
     for name, tensor in expected["state_dict"].items():
         assert torch.equal(stage2["state_dict"][name], tensor), name

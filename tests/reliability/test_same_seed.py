@@ -15,7 +15,7 @@ from tests.lit.conftest import smoke
 
 pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
-OPTIONS = ("optim.stage1.max_steps=6", "optim.stage2.max_steps=6", "train_images.every_n_steps=0")
+OPTIONS = ("optim.stage1.max_steps=6", "optim.stage2.max_steps=6")
 
 
 def _weights(run: Path) -> dict[str, torch.Tensor]:

@@ -11,10 +11,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-import timm
 import torch
-from timm.data import IMAGENET_DEFAULT_MEAN, IMAGENET_DEFAULT_STD
-from timm.models.vision_transformer import checkpoint_filter_fn
 from torch import nn
 
 from beacon.geometry import BEVGrid
@@ -69,6 +66,10 @@ class DINOv2ImageBranch(PretrainedImageBranch):
         self.out_channels = out_channels
         self.z_range = (z_min, z_max)
         self.scatter_backend = scatter_backend
+        import timm  # on use: importing timm costs every command's start about a second and a half
+        from timm.data import IMAGENET_DEFAULT_MEAN, IMAGENET_DEFAULT_STD
+        from timm.models.vision_transformer import checkpoint_filter_fn
+
         self.backbone = timm.create_model(
             MODEL_NAME, pretrained=False, img_size=image_size, dynamic_img_size=True, num_classes=0
         )

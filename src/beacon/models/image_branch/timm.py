@@ -14,10 +14,8 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-import timm
 import torch
 import torch.nn.functional as F
-from timm.data import IMAGENET_DEFAULT_MEAN, IMAGENET_DEFAULT_STD
 from torch import nn
 
 from beacon import zoo
@@ -35,6 +33,9 @@ class DenseTimmEncoder(nn.Module):
 
     def __init__(self, model_name: str, out_indices: tuple[int, ...] = (1, 2, 3), channels: int = 64) -> None:
         super().__init__()
+        import timm  # on use: importing timm costs every command's start about a second and a half
+        from timm.data import IMAGENET_DEFAULT_MEAN, IMAGENET_DEFAULT_STD
+
         self.model_name, self.out_indices, self.channels = model_name, tuple(int(i) for i in out_indices), channels
         self.backbone = timm.create_model(
             model_name, pretrained=False, features_only=True, out_indices=self.out_indices
