@@ -102,9 +102,10 @@ def _alive(pid: int) -> bool:
 
 
 class Zygote:
-    """One warm parent per test process (tests/zygote.py) that forks ``python -m beacon.<command>`` children with
-    the heavy imports already done. Used only where a fork is indistinguishable from a fresh interpreter: the
-    command is ``sys.executable -m beacon...`` and the environment is the one the zygote started in."""
+    """One warm parent per test process (tests/zygote.py) that forks ``python -m beacon.<command>`` and
+    ``python SCRIPT.py`` children with the heavy imports already done. Used only where a fork is indistinguishable
+    from a fresh interpreter: the command is ``sys.executable -m beacon...`` or ``sys.executable SCRIPT.py``, with
+    no Popen option but ``cwd``, in the environment the zygote started in."""
 
     def __init__(self) -> None:
         self.environment = _environment()
@@ -117,11 +118,11 @@ class Zygote:
         atexit.register(self.close)
 
     def takes(self, command: Sequence[str], popen: dict) -> bool:
+        module = len(command) >= 3 and command[1] == "-m" and command[2].startswith("beacon.")
+        script = len(command) >= 2 and str(command[1]).endswith(".py")
         return (
-            len(command) >= 3
-            and command[0] == sys.executable
-            and command[1] == "-m"
-            and command[2].startswith("beacon.")
+            command[0] == sys.executable
+            and (module or script)
             and set(popen) <= {"cwd"}
             and _environment() == self.environment
             and self.process.poll() is None
@@ -129,9 +130,11 @@ class Zygote:
 
     def start(self, command: Sequence[str], stdout: Path, stderr: Path, cwd: str | Path | None = None) -> ForkedChild:
         status = stdout.with_name(stdout.name + ".status")
+        command = [str(part) for part in command]
+        target = {"module": command[2]} if command[1] == "-m" else {"script": command[1]}
         request = {
-            "module": command[2],
-            "arguments": list(command[3:]),
+            **target,
+            "arguments": list(command[2 if "script" in target else 3 :]),
             "cwd": str(Path(cwd or os.getcwd()).resolve()),
             "env": dict(os.environ),
             "stdout": str(stdout),

@@ -10,6 +10,7 @@ import sys
 import pytest
 
 from tests import processes
+from tests.conftest import REPO_ROOT
 
 
 def _python(code: str, log) -> subprocess.Popen:
@@ -37,13 +38,18 @@ def test_a_child_that_stops_writing_is_killed_and_fails(tmp_path, monkeypatch) -
 
 
 def test_a_forked_command_gives_what_a_fresh_interpreter_gives(tmp_path) -> None:
-    for arguments in (["beacon.registry", "json=true"], ["beacon.eval", "--cfg", "job", "split=train"]):
-        command = [sys.executable, "-m", *arguments]
+    probe = REPO_ROOT / "experiments" / "grounding" / "probe.py"
+    for arguments, status, said in (
+        (["-m", "beacon.registry", "json=true"], 2, "unrecognized arguments: json=true"),  # argparse's usage
+        (["-m", "beacon.eval", "--cfg", "job", "split=train"], 0, "split: train"),
+        ([str(probe), "--fusion", "xattn", "--match-scale", "8"], 2, "need --fusion referent"),  # a script
+    ):
+        command = [sys.executable, *arguments]
         assert processes.zygote().takes(command, {"cwd": tmp_path})
         forked = processes.run(command, cwd=tmp_path)
         fresh = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path)
         assert (forked.returncode, forked.stdout, forked.stderr) == (fresh.returncode, fresh.stdout, fresh.stderr)
-    assert fresh.returncode == 0 and "split: train" in fresh.stdout
+        assert fresh.returncode == status and said in fresh.stdout + fresh.stderr
 
 
 def test_the_zygote_leaves_other_commands_and_other_environments_to_a_fresh_interpreter(monkeypatch) -> None:

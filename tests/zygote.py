@@ -1,13 +1,13 @@
-"""A warm parent for ``python -m beacon.<command>`` children of the test suite (tests/processes.py starts one per
-pytest worker).
+"""A warm parent for the ``python -m beacon.<command>`` and ``python SCRIPT.py`` children of the test suite
+(tests/processes.py starts one per pytest worker).
 
 Every child of a test used to pay Python's start and the imports of torch, Lightning, transformers, timm and Hydra:
 about as long as a smoke run's training. This process pays them once, before it has run any computation (no
 thread pools yet), then reads requests as JSON lines on stdin and forks one child per request. The child is what
 ``python -m`` would be: its own working directory and environment, stdin from /dev/null, stdout and stderr into
-the files named, the entry module executed afresh as ``__main__`` and its atexit handlers run. It writes its exit
-status to the request's ``status`` file as its last act; a child killed by a signal leaves none. The reply to each
-request is the child's pid.
+the files named, the entry module (or the script) executed afresh as ``__main__`` and its atexit handlers run. It
+writes its exit status to the request's ``status`` file as its last act; a child killed by a signal leaves none.
+The reply to each request is the child's pid.
 """
 
 from __future__ import annotations
@@ -47,11 +47,18 @@ def _child(request: dict) -> int:
         target = os.open(request[name], os.O_WRONLY | os.O_CREAT | os.O_APPEND)
         os.dup2(target, fd)
         os.close(target)
-    module = request["module"]
-    sys.modules.pop(module, None)  # executed afresh as __main__, as `python -m` does
-    sys.argv = [module, *request["arguments"]]
+    module, script = request.get("module"), request.get("script")
+    if script:  # `python SCRIPT`: its folder first on the path
+        sys.path[0] = os.path.dirname(os.path.abspath(script))
+        sys.argv = [script, *request["arguments"]]
+    else:
+        sys.modules.pop(module, None)  # executed afresh as __main__, as `python -m` does
+        sys.argv = [module, *request["arguments"]]
     try:
-        runpy.run_module(module, run_name="__main__", alter_sys=True)
+        if script:
+            runpy.run_path(script, run_name="__main__")
+        else:
+            runpy.run_module(module, run_name="__main__", alter_sys=True)
     except SystemExit as exit_:
         code = exit_.code
         if code is None or isinstance(code, int):

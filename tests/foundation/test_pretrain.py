@@ -14,6 +14,7 @@ from safetensors.torch import load_file
 
 from beacon import zoo
 from beacon.models.image_branch.timm import TimmImageBranch
+from tests import processes
 from tests.lit.conftest import beacon
 from tests.reliability.test_kill_and_resume import _kill_after_first_checkpoint
 
@@ -107,9 +108,7 @@ def test_ship_copies_the_encoder_into_a_zoo_under_its_name(pretrained, tmp_path)
 
 
 def test_a_probe_on_houses_the_encoder_saw_is_refused(pretrained, tmp_path) -> None:
-    import subprocess
-
     command = [sys.executable, "-m", "beacon.pretrain", *_options(pretrained / "data"), f"hydra.run.dir={tmp_path}"]
-    result = subprocess.run([*command, "pretrain.probe.train_set.first_scene=1"], capture_output=True, text=True)
+    result = processes.run([*command, "pretrain.probe.train_set.first_scene=1"])
     assert result.returncode != 0 and "overlap the pretraining scenes 0..1" in result.stderr
     assert not (tmp_path / "metrics.json").exists()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -13,6 +12,7 @@ import torch
 from beacon.data.datamodule import collate
 from beacon.data.store import open_split
 from beacon.geometry import BEVGrid
+from tests import processes
 
 pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
@@ -165,7 +165,7 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
     probe = ["--fusion", "referent", "--referent-weight", "1", "--object-colour", "--heights", "--dilations", "1", "2"]
     probe += ["--stem-channels", "8", "--categories", "--match-scale", "8"]
     train = ["--steps", "3", "--batch", "4", "--train-eval", "6", "--out", str(out), "--save", str(weights)]
-    subprocess.run([*base, *probe, *train], check=True, capture_output=True)
+    assert processes.run([*base, *probe, *train]).returncode == 0
     result = json.loads(out.read_text())
     assert result["args"]["fusion"] == "referent" and result["args"]["referent_weight"] == 1.0
     assert result["args"]["heights"] and result["args"]["dilations"] == [1, 2]
@@ -183,7 +183,7 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
     visible = result["named_object_visible"]
     assert visible["count"] > 0 and 0.0 <= visible["quarter"] <= visible["any"] <= 100.0
     # the saved probe scored again (--load, --steps 0) gives the trained run's last scores
-    subprocess.run([*base, *probe, "--steps", "0", "--load", str(weights), "--out", str(again)], check=True)
+    assert processes.run([*base, *probe, "--steps", "0", "--load", str(weights), "--out", str(again)]).returncode == 0
     scored = json.loads(again.read_text())["history"]
     assert [h["step"] for h in scored] == [0]
     assert {k: v for k, v in scored[0].items() if k != "step"} == {
@@ -194,5 +194,5 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
 def test_referent_supervision_needs_the_fusion_that_locates_referents(tiny_dataset) -> None:
     base = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--fusion", "xattn"]
     for flags in (["--referent-weight", "1"], ["--match-scale", "0"]):
-        failed = subprocess.run([*base, *flags], capture_output=True, text=True)
+        failed = processes.run([*base, *flags])
         assert failed.returncode == 2 and "need --fusion referent" in failed.stderr, flags
