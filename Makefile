@@ -21,7 +21,8 @@ $(STAMP): pyproject.toml
 # pytest exits 5 when it collected no test; that is not a failure of the suite. The 20 slowest tests are listed at
 # the end, so that they stay visible. The files run in parallel, one worker per core (pytest-xdist; a file's tests
 # stay on one worker, so its module fixtures are built once; at most 4 workers, each may run a training child):
-# TEST_WORKERS=0 runs them in this process.
+# TEST_WORKERS=0 runs them in this process. Each worker forks its `python -m beacon.*` children from a warm process
+# that has imported torch, Lightning and the rest once (tests/zygote.py); BEACON_TEST_ZYGOTE=0 starts each afresh.
 TEST_WORKERS ?= auto
 test: setup
 	$(PY) -m pytest -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile --durations=20 $(PYTEST_ARGS) || [ $$? -eq 5 ]

@@ -23,6 +23,7 @@ import traceback
 # Everything a command imports before it runs; importing it here is what the children are spared.
 import hydra  # noqa: F401
 import lightning  # noqa: F401
+import numpy
 import timm  # noqa: F401
 import torch  # noqa: F401
 import transformers  # noqa: F401
@@ -37,6 +38,7 @@ load_all()
 def _child(request: dict) -> int:
     """Become the command of ``request``; return its exit status."""
     signal.signal(signal.SIGCHLD, signal.SIG_DFL)  # the child waits on its own children
+    numpy.random.seed()  # fresh entropy, as a new interpreter has (the random module reseeds itself at a fork)
     os.chdir(request["cwd"])
     sys.path[0] = request["cwd"]  # as `python -m` puts it, not this script's folder
     os.environ.clear()
