@@ -9,6 +9,7 @@ stage1:
 stage2:
   lr: 5.0e-4
   bev_lr_multiplier: 5.0
+  head_lr_multiplier: null   # null: the head (the post-fusion decoder) at bev_lr_multiplier too; a number: its own
   weight_decay: 0.01
   warmup_steps: 20
   max_steps: 150

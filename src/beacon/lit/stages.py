@@ -5,7 +5,8 @@ without Hydra and without today's defaults.
 - :class:`Stage1Module`: instruction tuning of the Ego-Aligned VLM with the language-modelling loss on the
   auto-derived Stage-1 answers.
 - :class:`Stage2Module`: the affordance predictor; the BEV encoder and the post-fusion decoder (the head) learn at
-  ``bev_lr_multiplier`` × the base learning rate; validation computes the navigation metrics.
+  ``bev_lr_multiplier`` × the base learning rate (the head at ``head_lr_multiplier`` × when that is set);
+  validation computes the navigation metrics.
 """
 
 from __future__ import annotations
@@ -78,12 +79,22 @@ class Stage2Module(_Stage):
         self.val_metric = NavigationMetric(self.grid.extent_m, self.grid.cell_m)
 
     def _parameter_groups(self) -> list[dict[str, Any]]:
-        fast = [m for m in (self.model.bev_encoder, self.model.head) if m is not None]
-        fast_ids = {id(p) for m in fast for p in m.parameters()}
-        base = [p for p in self.parameters() if p.requires_grad and id(p) not in fast_ids]
-        boosted = [p for m in fast for p in m.parameters() if p.requires_grad]
-        lr = float(self.optim["lr"])
-        return [{"params": base, "lr": lr}, {"params": boosted, "lr": lr * float(self.optim["bev_lr_multiplier"])}]
+        """The VLM (and the rest) at ``lr``; the BEV encoder at ``bev_lr_multiplier`` × ``lr``; the head at
+        ``head_lr_multiplier`` × ``lr`` in a group of its own, or with the BEV encoder when that is null."""
+        lr, bev = float(self.optim["lr"]), float(self.optim["bev_lr_multiplier"])
+        head = self.optim.get("head_lr_multiplier")
+        fast = [[m for m in (self.model.bev_encoder, self.model.head) if m is not None]]
+        multipliers = [bev]
+        if head is not None and self.model.head is not None:
+            fast = [[m for m in fast[0] if m is not self.model.head], [self.model.head]]
+            multipliers.append(float(head))
+        fast_ids = {id(p) for group in fast for m in group for p in m.parameters()}
+        groups = [{"params": [p for p in self.parameters() if p.requires_grad and id(p) not in fast_ids], "lr": lr}]
+        for modules, multiplier in zip(fast, multipliers, strict=True):
+            groups.append(
+                {"params": [p for m in modules for p in m.parameters() if p.requires_grad], "lr": lr * multiplier}
+            )
+        return groups
 
     def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
         output = self.model(batch)
