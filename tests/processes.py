@@ -105,7 +105,8 @@ class Zygote:
     """One warm parent per test process (tests/zygote.py) that forks ``python -m beacon.<command>`` and
     ``python SCRIPT.py`` children with the heavy imports already done. Used only where a fork is indistinguishable
     from a fresh interpreter: the command is ``sys.executable -m beacon...`` or ``sys.executable SCRIPT.py``, with
-    no Popen option but ``cwd``, in the environment the zygote started in."""
+    no Popen option but ``cwd``, and no change since the zygote started in a variable read at start-up (the child
+    gets the rest of the environment as it is at the call)."""
 
     def __init__(self) -> None:
         self.environment = _environment()
@@ -152,9 +153,19 @@ class Zygote:
         self.process.stdout.close()
 
 
+#: Variables read when the interpreter starts or a library is imported (thread pools, paths, the hub's offline
+#: flags): a fork of the zygote would keep their old values, so a change in any of them needs a fresh interpreter.
+#: Every other variable reaches the child as it is now (Lightning's seed_everything, for one, sets PL_GLOBAL_SEED
+#: in the tests that train in-process).
+STARTUP_VARIABLES = (
+    *("PYTHON", "OMP_", "MKL_", "KMP_", "OPENBLAS_", "NUMEXPR_", "LD_", "CUDA_", "HF_", "TRANSFORMERS_", "TORCH"),
+    "BEACON_TEST_ZYGOTE",
+)
+
+
 def _environment() -> dict[str, str]:
-    """The environment without the variable pytest changes for every test."""
-    return {k: v for k, v in os.environ.items() if k != "PYTEST_CURRENT_TEST"}
+    """The part of the environment a fork could not change: the variables ``STARTUP_VARIABLES`` name."""
+    return {k: v for k, v in os.environ.items() if k.startswith(STARTUP_VARIABLES)}
 
 
 _ZYGOTE: list[Zygote] = []

@@ -56,8 +56,19 @@ def test_the_zygote_leaves_other_commands_and_other_environments_to_a_fresh_inte
     warm = processes.zygote()
     assert not warm.takes([sys.executable, "-c", "pass"], {})
     assert not warm.takes([sys.executable, "-m", "beacon.eval"], {"env": {}})
-    monkeypatch.setenv("BEACON_SOMETHING", "1")
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")  # read when torch is imported: the zygote's would be stale
     assert not warm.takes([sys.executable, "-m", "beacon.eval"], {})
+
+
+def test_a_forked_child_sees_the_environment_of_the_call(tmp_path, monkeypatch) -> None:
+    script = tmp_path / "show.py"
+    script.write_text("import os\nprint(os.environ['BEACON_SOMETHING'], os.environ.get('BEACON_GONE'))\n")
+    monkeypatch.setenv("BEACON_SOMETHING", "set after the zygote started")
+    monkeypatch.delenv("BEACON_GONE", raising=False)
+    processes.zygote()
+    monkeypatch.setenv("BEACON_SOMETHING", "changed since")
+    assert processes.zygote().takes([sys.executable, str(script)], {})
+    assert processes.run([sys.executable, str(script)]).stdout == "changed since None\n"
 
 
 def test_a_forked_child_that_stops_writing_is_killed_and_fails(tmp_path, monkeypatch) -> None:
