@@ -19,6 +19,7 @@ import runpy
 import signal
 import sys
 import traceback
+import warnings
 
 # Everything a command imports before it runs; importing it here is what the children are spared.
 import hydra  # noqa: F401
@@ -54,7 +55,12 @@ def _child(request: dict) -> int:
         sys.path[0] = os.path.dirname(os.path.abspath(script))
         sys.argv = [script, *request["arguments"]]
     else:
-        sys.modules.pop(module, None)  # executed afresh as __main__, as `python -m` does
+        # Executed afresh as __main__, as `python -m` does. A module the zygote imported stays imported, so that
+        # the __main__ copy and the importable module are two, as in a fresh process once the module imports itself
+        # (beacon.registry does), and runpy's warning about it says nothing a fresh process would say.
+        warnings.filterwarnings(
+            "ignore", message=".*found in sys.modules after import of package", category=RuntimeWarning
+        )
         sys.argv = [module, *request["arguments"]]
     try:
         if script:
