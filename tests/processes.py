@@ -74,11 +74,18 @@ class ForkedChild:
 
     def poll(self) -> int | None:
         if self.returncode is None:
-            if self.status.is_file() and self.status.read_text():
-                self.returncode = int(self.status.read_text())
-            elif not _alive(self.pid):
-                self.returncode = int(self.status.read_text()) if self.status.is_file() else -signal.SIGKILL
+            written = self._written_status()
+            if written is None and not _alive(self.pid):
+                # read again: it may have written its status and exited between the read and the check
+                written = self._written_status()
+                if written is None:
+                    written = -signal.SIGKILL  # killed before it could write one
+            self.returncode = written
         return self.returncode
+
+    def _written_status(self) -> int | None:
+        text = self.status.read_text() if self.status.is_file() else ""
+        return int(text) if text else None
 
     def wait(self) -> int:
         while self.poll() is None:

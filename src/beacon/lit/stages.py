@@ -81,20 +81,20 @@ class Stage2Module(_Stage):
     def _parameter_groups(self) -> list[dict[str, Any]]:
         """The VLM (and the rest) at ``lr``; the BEV encoder at ``bev_lr_multiplier`` × ``lr``; the head at
         ``head_lr_multiplier`` × ``lr`` in a group of its own, or with the BEV encoder when that is null."""
-        lr, bev = float(self.optim["lr"]), float(self.optim["bev_lr_multiplier"])
-        head = self.optim.get("head_lr_multiplier")
-        fast = [[m for m in (self.model.bev_encoder, self.model.head) if m is not None]]
-        multipliers = [bev]
-        if head is not None and self.model.head is not None:
-            fast = [[m for m in fast[0] if m is not self.model.head], [self.model.head]]
-            multipliers.append(float(head))
-        fast_ids = {id(p) for group in fast for m in group for p in m.parameters()}
+        lr, bev_multiplier = float(self.optim["lr"]), float(self.optim["bev_lr_multiplier"])
+        head_multiplier = self.optim.get("head_lr_multiplier")
+        bev_encoder, head = self.model.bev_encoder, self.model.head
+        if head_multiplier is None or head is None:
+            fast = [([bev_encoder, head], bev_multiplier)]
+        else:
+            fast = [([bev_encoder], bev_multiplier), ([head], float(head_multiplier))]
+
+        def parameters_of(modules: list[torch.nn.Module | None]) -> list[torch.nn.Parameter]:
+            return [p for m in modules if m is not None for p in m.parameters() if p.requires_grad]
+
+        fast_ids = {id(p) for modules, _ in fast for p in parameters_of(modules)}
         groups = [{"params": [p for p in self.parameters() if p.requires_grad and id(p) not in fast_ids], "lr": lr}]
-        for modules, multiplier in zip(fast, multipliers, strict=True):
-            groups.append(
-                {"params": [p for m in modules for p in m.parameters() if p.requires_grad], "lr": lr * multiplier}
-            )
-        return groups
+        return groups + [{"params": parameters_of(modules), "lr": lr * multiplier} for modules, multiplier in fast]
 
     def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
         output = self.model(batch)
