@@ -115,3 +115,25 @@ def test_match_scale_multiplies_the_match_logits_and_defaults_to_the_attention_c
     assert (sharp.exp().amax(-1) > log_p.exp().amax(-1)).all()  # more peaked
     with pytest.raises(ValueError, match="match_scale"):
         ReferentFusion(8, 16, 64, 6.4, 0.2, match_scale=0.0)
+
+
+def test_the_nav_guess_is_a_distribution_from_nav_alone_drawn_as_one_more_referent() -> None:
+    torch.manual_seed(0)
+    fusion = ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, nav_guess=True).eval()
+    bev, nav, hidden, mask = _inputs()
+    with torch.no_grad():
+        out = fusion(bev, nav, hidden, mask)
+        other_scene = fusion(torch.randn_like(bev), nav, torch.randn_like(hidden), mask)
+    size = fusion.work_size
+    assert out.guess.log_p.shape == (2, 1, size * size) and torch.equal(out.guess.cells, out.referent.cells)
+    assert torch.allclose(out.guess.log_p.exp().sum(-1), torch.ones(2, 1), atol=1e-5)
+    # a linear map of LayerNorm([NAV]) and a softmax over the cells, computed here by hand; nothing of the scene
+    expected = torch.log_softmax(fusion.guess(fusion.text_norm(nav)), dim=-1)
+    assert torch.allclose(out.guess.log_p[:, 0], expected, atol=1e-6)
+    assert torch.allclose(other_scene.guess.log_p, out.guess.log_p)
+    # the decoder takes one more referent's channels, and they matter
+    assert fusion.layers[0][0].in_channels == _fusion().layers[0][0].in_channels + REFERENT_CHANNELS
+    assert _fusion()(bev, nav, hidden, mask).guess is None
+    fusion.train()
+    fusion(bev, nav, hidden, mask).logits.sum().backward()
+    assert fusion.guess.weight.grad.abs().sum() > 0

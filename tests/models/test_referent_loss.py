@@ -85,6 +85,29 @@ def test_region_bce_adds_the_weighted_referent_term_and_is_unchanged_without_it(
     assert weighted.item() == pytest.approx(bce.item() + 0.5 * extra.item(), rel=1e-6)
 
 
+def test_region_bce_adds_the_weighted_guess_term_against_the_target_and_refuses_it_without_a_guess() -> None:
+    torch.manual_seed(2)
+    logits = torch.randn(3, 4, 4)
+    guess = Referent(torch.log_softmax(torch.randn(3, 1, 4), dim=-1), CELLS)
+    target_xy = torch.tensor([[0.4, 0.1], [-1.2, 0.0], [5.0, 0.0]])  # the third outside the grid: it adds nothing
+    batch = {"region_mask": torch.rand(3, 4, 4) > 0.8, "target_xy": target_xy}
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(
+        logits, batch["region_mask"].float(), pos_weight=torch.tensor(10.0)
+    )
+    # by hand: the mean over the two samples inside the grid of -sum q log p, q a Gaussian (sigma 0.4) at the target
+    expected = 0.0
+    for b in range(2):
+        q = torch.softmax(-((CELLS - target_xy[b]) ** 2).sum(-1) / (2 * 0.4**2), dim=0)
+        expected += -(q * guess.log_p[b, 0]).sum().item() / 2
+    loss = RegionBCELoss(pos_weight=10.0, guess_weight=0.5, referent_sigma_m=0.4, grid_extent_m=2.0)
+    output = HeadOutput("heatmap", logits=logits, guess=guess)
+    assert loss(output, batch).item() == pytest.approx(bce.item() + 0.5 * expected, rel=1e-5)
+    with pytest.raises(ValueError, match="nav_guess"):
+        loss(HeadOutput("heatmap", logits=logits), batch)
+    with pytest.raises(ValueError, match="guess_weight"):
+        RegionBCELoss(guess_weight=-1.0)
+
+
 def test_located_is_the_most_likely_cell_and_the_share_counts_hits_within_the_radius() -> None:
     log_p = torch.log_softmax(torch.tensor([[[0.0, 3.0, 0.0, 0.0]], [[0.0, 0.0, 0.0, 3.0]]]), dim=-1)
     located = located_xy(Referent(log_p, CELLS))

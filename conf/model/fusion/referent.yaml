@@ -9,3 +9,4 @@ nav_channels: 16
 nav_start_size: 8
 dilations: [1, 2, 4, 1]
 match_scale: null         # the referent match's logit scale; null: 1/sqrt(channels). 8 learns faster in the probe
+nav_guess: false          # a guess of the target's cell read off [NAV] alone, drawn as one more referent

@@ -5,3 +5,6 @@ pos_weight: 10.0
 # referred objects' centres (needs model/fusion=referent; see src/beacon/models/loss/referent_cross_entropy.py).
 referent_weight: 0.0
 referent_sigma_m: 0.4
+# Beyond the paper, off: > 0 adds that times the same cross-entropy of the fusion's guess of the target
+# (model.fusion.nav_guess) against the target's position.
+guess_weight: 0.0

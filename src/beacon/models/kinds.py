@@ -104,10 +104,12 @@ class Referent:
 
 @dataclass
 class FusionOutput:
-    """A fusion's logits (B, G, G) with what it located on the way (``referent``), for losses that supervise it."""
+    """A fusion's logits (B, G, G) with what it located on the way, for losses that supervise it: ``referent``, the
+    named objects; ``guess``, where the target itself is, read off [NAV] alone (a one-slot :class:`Referent`)."""
 
     logits: torch.Tensor
     referent: Referent | None = None
+    guess: Referent | None = None
 
 
 @runtime_checkable
@@ -124,12 +126,14 @@ class Fusion(Protocol):
 @dataclass
 class HeadOutput:
     """What a head predicts: a heatmap (``logits`` (B, G, G)) or a point (``xy`` (B, 2) agent-frame metres);
-    ``referent`` when the fusion located the referred objects (:class:`Referent`)."""
+    ``referent`` when the fusion located the referred objects and ``guess`` when it guessed the target from [NAV]
+    (:class:`FusionOutput`)."""
 
     kind: str
     logits: torch.Tensor | None = None
     xy: torch.Tensor | None = None
     referent: Referent | None = None
+    guess: Referent | None = None
 
     def probability(self) -> torch.Tensor | None:
         """The affordance heatmap σ(logits) (B, G, G) in float32; None for a point head."""

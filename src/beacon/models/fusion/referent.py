@@ -15,7 +15,10 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
 3. for every cell and referent: p_r / max p_r, and the cell's offset from μ_r along the agent→μ_r direction and
    across it, and its length (÷ extent) — so "behind", "left of" and "between" become fixed patterns in the
    referents' frames;
-4. [cell features, coordinates, referent channels, NAV→BEV map] → 3×3 convolutions with ``dilations`` (the first
+4. with ``nav_guess``: a distribution over the cells of where the target itself is, a linear map of [NAV] alone
+   and a softmax over the cells (``FusionOutput.guess``, which ``loss.guess_weight`` can supervise with the
+   target), drawn as one more referent's channels — a direct path for targets the words fix (the ego family);
+5. [cell features, coordinates, referent channels, NAV→BEV map] → 3×3 convolutions with ``dilations`` (the first
    FiLM-modulated by [NAV]) → 1×1 → logits, upsampled bilinearly to G.
 """
 
@@ -38,8 +41,9 @@ REFERENT_CHANNELS = 4
 @register("fusion", "referent")
 class ReferentFusion(nn.Module):
     """bev (B, C, G, G), nav (B, D), hidden (B, T, D), hidden_mask (B, T) bool (instruction tokens and [NAV])
-    -> :class:`FusionOutput` (logits (B, G, G) and the :class:`Referent` distributions, which ``loss.referent_weight``
-    can supervise). ``locate`` returns the referent distributions and positions. See the module docstring."""
+    -> :class:`FusionOutput` (logits (B, G, G), the :class:`Referent` distributions, which ``loss.referent_weight``
+    can supervise, and with ``nav_guess`` the guess (B, 1, S²) that ``loss.guess_weight`` can). ``locate`` returns
+    the referent distributions and positions. See the module docstring."""
 
     def __init__(
         self,
@@ -55,6 +59,7 @@ class ReferentFusion(nn.Module):
         nav_start_size: int = 8,
         dilations: tuple[int, ...] = (1, 2, 4, 1),
         match_scale: float | None = None,
+        nav_guess: bool = False,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -77,7 +82,8 @@ class ReferentFusion(nn.Module):
         self.pool = nn.MultiheadAttention(channels, 1, kdim=nav_dim, vdim=nav_dim, batch_first=True)
         self.reference = nn.Linear(channels, channels)
         self.nav_to_bev = NavToBEV(nav_dim, work_size, nav_channels, nav_start_size)
-        width = channels + 5 + REFERENT_CHANNELS * referents + nav_channels
+        self.guess = nn.Linear(nav_dim, work_size * work_size) if nav_guess else None
+        width = channels + 5 + REFERENT_CHANNELS * (referents + bool(nav_guess)) + nav_channels
         self.film = nn.Linear(nav_dim, 2 * channels)
         self.layers = nn.ModuleList()
         for dilation in dilations:
@@ -120,7 +126,7 @@ class ReferentFusion(nn.Module):
         across = (offset * across_dir[:, :, None]).sum(-1) / self.extent
         length = torch.linalg.vector_norm(offset, dim=-1) / self.extent
         channels = torch.stack([peak, along, across, length], dim=2)  # (B, R, 4, S²)
-        return channels.reshape(batch, REFERENT_CHANNELS * self.referents, size, size)
+        return channels.reshape(batch, REFERENT_CHANNELS * p.shape[1], size, size)
 
     def forward(
         self, bev: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
@@ -128,7 +134,13 @@ class ReferentFusion(nn.Module):
         cells = self.encode_cells(bev)
         coords = self.coords.to(cells.dtype).expand(len(bev), -1, -1, -1)
         log_p, mu = self.locate(cells, nav, hidden, hidden_mask)
-        x = torch.cat([cells, coords, self.referent_channels(log_p.exp(), mu), self.nav_to_bev(nav)], dim=1)
+        drawn = [cells, coords, self.referent_channels(log_p.exp(), mu)]
+        guess = None
+        if self.guess is not None:
+            guess = Referent(torch.log_softmax(self.guess(self.text_norm(nav)), dim=-1)[:, None], self.centres)
+            p_guess = guess.log_p.exp()
+            drawn.append(self.referent_channels(p_guess, p_guess @ self.centres.to(p_guess.dtype)))
+        x = torch.cat([*drawn, self.nav_to_bev(nav)], dim=1)
         scale, shift = self.film(self.text_norm(nav)).chunk(2, dim=-1)
         for k, layer in enumerate(self.layers):
             x = layer(x)
@@ -138,4 +150,4 @@ class ReferentFusion(nn.Module):
         logits = self.out(x)
         if self.work_size != self.grid_size:
             logits = nn.functional.interpolate(logits, size=self.grid_size, mode="bilinear", align_corners=False)
-        return FusionOutput(logits[:, 0], Referent(log_p, self.centres))
+        return FusionOutput(logits[:, 0], Referent(log_p, self.centres), guess)

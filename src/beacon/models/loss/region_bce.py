@@ -15,7 +15,9 @@ from beacon.registry import register
 class RegionBCELoss(nn.Module):
     """Mean over cells of BCE(logits, region_mask); cells outside the region are the explicit negatives.
     ``pos_weight`` > 1 up-weights the (few) region cells. ``referent_weight`` > 0 adds that times the referent
-    cross-entropy (needs a fusion that locates referents, ``fusion=referent``, and a dataset with ``referred_xy``)."""
+    cross-entropy (needs a fusion that locates referents, ``fusion=referent``, and a dataset with ``referred_xy``);
+    ``guess_weight`` > 0 adds that times the same cross-entropy of the fusion's guess of the target
+    (``fusion.nav_guess``) against ``target_xy``."""
 
     requires = "heatmap"
 
@@ -25,13 +27,15 @@ class RegionBCELoss(nn.Module):
         referent_weight: float = 0.0,
         referent_sigma_m: float = 0.4,
         grid_extent_m: float = 6.4,
+        guess_weight: float = 0.0,
     ) -> None:
         super().__init__()
-        if referent_weight < 0 or referent_sigma_m <= 0:
+        if referent_weight < 0 or guess_weight < 0 or referent_sigma_m <= 0:
             raise ValueError(
-                f"need referent_weight >= 0 and referent_sigma_m > 0, got {referent_weight}, {referent_sigma_m}"
+                "need referent_weight >= 0, guess_weight >= 0 and referent_sigma_m > 0, got "
+                f"{referent_weight}, {guess_weight}, {referent_sigma_m}"
             )
-        self.pos_weight, self.referent_weight = pos_weight, referent_weight
+        self.pos_weight, self.referent_weight, self.guess_weight = pos_weight, referent_weight, guess_weight
         self.referent_sigma_m, self.grid_extent_m = referent_sigma_m, grid_extent_m
 
     def forward(self, output: HeadOutput, batch: dict) -> torch.Tensor:
@@ -40,12 +44,18 @@ class RegionBCELoss(nn.Module):
         target = batch["region_mask"].to(output.logits.dtype)
         weight = torch.tensor(self.pos_weight, dtype=output.logits.dtype, device=output.logits.device)
         loss = nn.functional.binary_cross_entropy_with_logits(output.logits, target, pos_weight=weight)
-        if self.referent_weight == 0:
-            return loss
-        if output.referent is None:
-            raise ValueError(
-                "loss.referent_weight > 0 needs a fusion that locates the referred objects (model/fusion=referent)"
-            )
-        referred = batch.get("referred_xy") or [None] * len(target)
-        extra = referent_loss(output.referent, referred, self.referent_sigma_m, self.grid_extent_m)
-        return loss + self.referent_weight * extra
+        if self.referent_weight > 0:
+            if output.referent is None:
+                raise ValueError(
+                    "loss.referent_weight > 0 needs a fusion that locates the referred objects (model/fusion=referent)"
+                )
+            referred = batch.get("referred_xy") or [None] * len(target)
+            extra = referent_loss(output.referent, referred, self.referent_sigma_m, self.grid_extent_m)
+            loss = loss + self.referent_weight * extra
+        if self.guess_weight > 0:
+            if output.guess is None:
+                raise ValueError("loss.guess_weight > 0 needs a fusion that guesses the target (model.fusion.nav_guess)")
+            targets = [[point] for point in batch["target_xy"].tolist()]
+            extra = referent_loss(output.guess, targets, self.referent_sigma_m, self.grid_extent_m)
+            loss = loss + self.guess_weight * extra
+        return loss
