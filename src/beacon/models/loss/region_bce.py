@@ -54,7 +54,9 @@ class RegionBCELoss(nn.Module):
             loss = loss + self.referent_weight * extra
         if self.guess_weight > 0:
             if output.guess is None:
-                raise ValueError("loss.guess_weight > 0 needs a fusion that guesses the target (model.fusion.nav_guess)")
+                raise ValueError(
+                    "loss.guess_weight > 0 needs a fusion that guesses the target (model.fusion.nav_guess=true)"
+                )
             targets = [[point] for point in batch["target_xy"].tolist()]
             extra = referent_loss(output.guess, targets, self.referent_sigma_m, self.grid_extent_m)
             loss = loss + self.guess_weight * extra
