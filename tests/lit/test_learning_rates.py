@@ -20,7 +20,11 @@ def test_each_part_learns_at_its_rate() -> None:
     assert optim["head_lr_multiplier"] is None
     for head_multiplier, expected_head_lr in ((None, 5e-3), (2.0, 2e-3)):
         module = Stage2Module(model, grid, {**optim, "head_lr_multiplier": head_multiplier})
-        rate = {id(p): group["lr"] for group in module._parameter_groups() for p in group["params"]}
+        groups = module._parameter_groups()
+        # the layout an older checkpoint's optimiser state resumes into: two groups when null, three when set
+        expected_rates = [1e-3, 5e-3] if head_multiplier is None else [1e-3, 5e-3, expected_head_lr]
+        assert [group["lr"] for group in groups] == pytest.approx(expected_rates)
+        rate = {id(p): group["lr"] for group in groups for p in group["params"]}
         assert len(rate) == sum(1 for p in module.parameters() if p.requires_grad)  # each parameter in one group
         parts = {"vlm": 1e-3, "bev_encoder": 5e-3, "head": expected_head_lr}
         for part, lr in parts.items():

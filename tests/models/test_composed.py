@@ -243,3 +243,19 @@ def test_full_referent_supervises_the_referent_of_fusion_referent_on_a_real_batc
     assert with_referent > region_only  # a cross-entropy is positive
     with_referent.backward()
     assert model.head.fusion.keys.weight.grad.abs().sum() > 0
+
+
+def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(tiny_train) -> None:
+    torch.manual_seed(0)
+    cfg = compose(["experiment=full_referent", "model.fusion.nav_guess=true", "model.loss.guess_weight=1.0"])
+    model = build_model(cfg.model, GRID)
+    real_batch = collate([tiny_train[k] for k in range(4)])
+    output = model(real_batch)
+    assert output.head.guess is not None and output.head.guess.log_p.shape[:2] == (4, 1)
+    with_guess = model.loss(output.head, real_batch)
+    model.loss.guess_weight = 0.0
+    assert with_guess > model.loss(output.head, real_batch)  # a cross-entropy is positive
+    with_guess.backward()
+    assert model.head.fusion.guess.weight.grad.abs().sum() > 0
+    with pytest.raises(CompositionError, match="nav_guess"):
+        build_model(compose(["experiment=full_referent", "model.loss.guess_weight=1.0"]).model, GRID)

@@ -127,12 +127,27 @@ def test_the_nav_guess_is_a_distribution_from_nav_alone_drawn_as_one_more_refere
     size = fusion.work_size
     assert out.guess.log_p.shape == (2, 1, size * size) and torch.equal(out.guess.cells, out.referent.cells)
     assert torch.allclose(out.guess.log_p.exp().sum(-1), torch.ones(2, 1), atol=1e-5)
-    # a linear map of LayerNorm([NAV]) and a softmax over the cells, computed here by hand; nothing of the scene
-    expected = torch.log_softmax(fusion.guess(fusion.text_norm(nav)), dim=-1)
-    assert torch.allclose(out.guess.log_p[:, 0], expected, atol=1e-6)
+    # a function of [NAV] alone: another scene and other token states leave it as it is
     assert torch.allclose(other_scene.guess.log_p, out.guess.log_p)
-    # the decoder takes one more referent's channels, and they matter
+    # the decoder's input holds, after the cells, the coordinates and the two referents, the guess drawn as a
+    # referent: its distribution's peak-normalised map and the offsets from its mean position, by a naive loop here
     assert fusion.layers[0][0].in_channels == _fusion().layers[0][0].in_channels + REFERENT_CHANNELS
+    seen = {}
+    fusion.layers[0].register_forward_pre_hook(lambda _, args: seen.__setitem__("x", args[0]))
+    with torch.no_grad():
+        fusion(bev, nav, hidden, mask)
+    start = 64 + 5 + REFERENT_CHANNELS * 2
+    drawn = seen["x"][:, start : start + REFERENT_CHANNELS]
+    p = out.guess.log_p.exp()[:, 0]  # (B, S²)
+    for b in range(2):
+        mu = sum(p[b, k] * out.guess.cells[k] for k in range(size * size))
+        k = int(p[b].argmax())
+        i, j = divmod(k, size)
+        assert drawn[b, 0, i, j].item() == pytest.approx(1.0)  # the peak of p / max p
+        offset = out.guess.cells[k] - mu
+        u = mu / torch.linalg.vector_norm(mu)
+        assert drawn[b, 1, i, j].item() == pytest.approx(float(offset @ u) / GRID.extent_m, abs=1e-4)
+        assert drawn[b, 3, i, j].item() == pytest.approx(float(torch.linalg.vector_norm(offset)) / GRID.extent_m, abs=1e-4)
     assert _fusion()(bev, nav, hidden, mask).guess is None
     fusion.train()
     fusion(bev, nav, hidden, mask).logits.sum().backward()

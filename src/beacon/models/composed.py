@@ -111,6 +111,12 @@ def check_composition(model_cfg: DictConfig) -> None:
         refuse_both_branches_off(
             get_class(model_cfg.image_branch._target_), get_class(model_cfg.geometry_branch._target_)
         )
+    guesses = "fusion" in inspect.signature(head.__init__).parameters and model_cfg.fusion.get("nav_guess", False)
+    if float(model_cfg.loss.get("guess_weight", 0.0)) > 0 and not guesses:
+        raise CompositionError(
+            "loss.guess_weight > 0 needs a fusion that guesses the target: model/fusion=referent with "
+            "model.fusion.nav_guess=true, under a head that takes a fusion"
+        )
 
 
 def grid_context(grid: BEVGrid) -> dict[str, Any]:

@@ -126,8 +126,8 @@ class Fusion(Protocol):
 @dataclass
 class HeadOutput:
     """What a head predicts: a heatmap (``logits`` (B, G, G)) or a point (``xy`` (B, 2) agent-frame metres);
-    ``referent`` when the fusion located the referred objects and ``guess`` when it guessed the target from [NAV]
-    (:class:`FusionOutput`)."""
+    ``referent`` when the fusion located the referred objects and ``guess`` (log_p (B, 1, S²)) when it guessed the
+    target from [NAV], each a :class:`Referent` as in :class:`FusionOutput`."""
 
     kind: str
     logits: torch.Tensor | None = None

@@ -16,8 +16,9 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
    across it, and its length (÷ extent) — so "behind", "left of" and "between" become fixed patterns in the
    referents' frames;
 4. with ``nav_guess``: a distribution over the cells of where the target itself is, a linear map of [NAV] alone
-   and a softmax over the cells (``FusionOutput.guess``, which ``loss.guess_weight`` can supervise with the
-   target), drawn as one more referent's channels — a direct path for targets the words fix (the ego family);
+   and a softmax over the cells (``FusionOutput.guess``, which ``loss.guess_weight`` supervises with every
+   sample's target), drawn as one more referent's channels — a direct path for targets the words fix (the ego
+   family; for the others it can only learn a prior);
 5. [cell features, coordinates, referent channels, NAV→BEV map] → 3×3 convolutions with ``dilations`` (the first
    FiLM-modulated by [NAV]) → 1×1 → logits, upsampled bilinearly to G.
 """
@@ -112,7 +113,11 @@ class ReferentFusion(nn.Module):
         reference = self.reference(pooled)  # (B, R, c)
         keys = self.keys(cells).flatten(2)  # (B, c, S²)
         log_p = torch.log_softmax(self.match_scale * (reference @ keys), dim=-1)
-        return log_p, log_p.exp() @ self.centres.to(log_p.dtype)
+        return log_p, self.mean_position(log_p.exp())
+
+    def mean_position(self, p: torch.Tensor) -> torch.Tensor:
+        """p (B, R, S²) distributions over the working cells -> their mean positions (B, R, 2) metres."""
+        return p @ self.centres.to(p.dtype)
 
     def referent_channels(self, p: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
         """p (B, R, S²), mu (B, R, 2) -> (B, 4·R, S, S): per referent p / max p, the offset from mu along and
@@ -135,13 +140,14 @@ class ReferentFusion(nn.Module):
         coords = self.coords.to(cells.dtype).expand(len(bev), -1, -1, -1)
         log_p, mu = self.locate(cells, nav, hidden, hidden_mask)
         drawn = [cells, coords, self.referent_channels(log_p.exp(), mu)]
+        nav_normed = self.text_norm(nav)
         guess = None
         if self.guess is not None:
-            guess = Referent(torch.log_softmax(self.guess(self.text_norm(nav)), dim=-1)[:, None], self.centres)
+            guess = Referent(torch.log_softmax(self.guess(nav_normed), dim=-1)[:, None], self.centres)
             p_guess = guess.log_p.exp()
-            drawn.append(self.referent_channels(p_guess, p_guess @ self.centres.to(p_guess.dtype)))
+            drawn.append(self.referent_channels(p_guess, self.mean_position(p_guess)))
         x = torch.cat([*drawn, self.nav_to_bev(nav)], dim=1)
-        scale, shift = self.film(self.text_norm(nav)).chunk(2, dim=-1)
+        scale, shift = self.film(nav_normed).chunk(2, dim=-1)
         for k, layer in enumerate(self.layers):
             x = layer(x)
             if k == 0:

@@ -1,5 +1,6 @@
 """``loss=region_bce``: BCE of every BEV cell against the geodesic target region (paper §IV-D), plus, beyond the
-paper and off by default, the referent supervision of :mod:`beacon.models.loss.referent_cross_entropy`."""
+paper and off by default, the referent supervision of :mod:`beacon.models.loss.referent_cross_entropy` and the same
+cross-entropy for the fusion's guess of the target."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ class RegionBCELoss(nn.Module):
     ``pos_weight`` > 1 up-weights the (few) region cells. ``referent_weight`` > 0 adds that times the referent
     cross-entropy (needs a fusion that locates referents, ``fusion=referent``, and a dataset with ``referred_xy``);
     ``guess_weight`` > 0 adds that times the same cross-entropy of the fusion's guess of the target
-    (``fusion.nav_guess``) against ``target_xy``."""
+    (``fusion.nav_guess``) against ``target_xy``, on every sample of every family inside the grid."""
 
     requires = "heatmap"
 
@@ -55,7 +56,8 @@ class RegionBCELoss(nn.Module):
         if self.guess_weight > 0:
             if output.guess is None:
                 raise ValueError(
-                    "loss.guess_weight > 0 needs a fusion that guesses the target (model.fusion.nav_guess=true)"
+                    "loss.guess_weight > 0 needs a fusion that guesses the target "
+                    "(model/fusion=referent with model.fusion.nav_guess=true)"
                 )
             targets = [[point] for point in batch["target_xy"].tolist()]
             extra = referent_loss(output.guess, targets, self.referent_sigma_m, self.grid_extent_m)
