@@ -147,7 +147,9 @@ def test_the_nav_guess_is_a_distribution_from_nav_alone_drawn_as_one_more_refere
         offset = out.guess.cells[k] - mu
         u = mu / torch.linalg.vector_norm(mu)
         assert drawn[b, 1, i, j].item() == pytest.approx(float(offset @ u) / GRID.extent_m, abs=1e-4)
-        assert drawn[b, 3, i, j].item() == pytest.approx(float(torch.linalg.vector_norm(offset)) / GRID.extent_m, abs=1e-4)
+        assert drawn[b, 3, i, j].item() == pytest.approx(
+            float(torch.linalg.vector_norm(offset)) / GRID.extent_m, abs=1e-4
+        )
     assert _fusion()(bev, nav, hidden, mask).guess is None
     fusion.train()
     fusion(bev, nav, hidden, mask).logits.sum().backward()
