@@ -6,7 +6,8 @@ if a linear map on F_NAV does not tell the 16 apart, the instruction states are 
 does, the decoder is slow to use them. The probe: a multinomial logistic regression on the [NAV] states of the
 train split's ego samples, scored on the val split's. Beside it, the ceiling of a predictor that reads the
 instruction perfectly and ignores the scene: how often the unsnapped point (distance × direction) lies within
-0.5 / 1.0 / 1.5 m of the stored target.
+0.5 / 1.0 / 1.5 m of the stored target. For a model whose fusion guesses the target from [NAV] alone
+(``model.fusion.nav_guess``), also how often the guess's most likely cell lies within those radii of the target.
 
     python experiments/foundation/nav_probe.py RUN_DIR [RUN_DIR ...] --out experiments/foundation/runs/NAME/metrics.json
 """
@@ -25,6 +26,7 @@ from tqdm import tqdm
 from beacon.data.datamodule import collate
 from beacon.data.store import open_split
 from beacon.lit.checkpoint import load_stage2
+from beacon.metrics.located import located_xy
 from beacon.sim.procedural.instructions import EGO_DISTANCES_M, EGO_TURNS
 
 THRESHOLDS_M = (0.5, 1.0, 1.5)
@@ -59,6 +61,20 @@ def batches_of(samples: list[dict], batch_size: int = 32) -> list[dict]:
 def nav_states(model, batches: list[dict]) -> torch.Tensor:
     """F_NAV (N, D) of the batches' samples."""
     return torch.cat([model.vlm(batch).nav.float() for batch in tqdm(batches, desc="F_NAV", leave=False, disable=None)])
+
+
+@torch.no_grad()
+def guess_within(model, batches: list[dict]) -> dict[str, float] | None:
+    """Share (%) of the samples whose nav guess (its most likely cell) lies within each threshold of the target;
+    None when the model's fusion makes no guess."""
+    if getattr(getattr(model.head, "fusion", None), "guess", None) is None:
+        return None
+    gaps = []
+    for batch in tqdm(batches, desc="guess", leave=False, disable=None):
+        guessed = located_xy(model(batch).head.guess)[:, 0].float()
+        gaps.append(torch.linalg.vector_norm(guessed - batch["target_xy"].float(), dim=-1))
+    gap = torch.cat(gaps)
+    return {f"{t:g}": 100.0 * (gap <= t).float().mean().item() for t in THRESHOLDS_M}
 
 
 def linear_probe(train_x, train_y, test_x, test_y, classes: int, steps: int = 500) -> dict[str, float]:
@@ -124,6 +140,10 @@ def main() -> None:
         )
         result["runs"][str(run)] = {"nav_linear_probe": scores}
         print(run, "F_NAV linear probe on the val ego samples (%):", {k: round(v, 1) for k, v in scores.items()})
+        guess = guess_within(model, val_batches)
+        if guess is not None:
+            result["runs"][str(run)]["guess_within_m"] = guess
+            print(run, "the nav guess within 0.5 / 1 / 1.5 m of the val ego targets (%):", guess)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps({k: v for k, v in result.items() if k != "runs"}, indent=2))

@@ -5,14 +5,16 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from nav_probe import label_of, linear_probe
+from nav_probe import guess_within, label_of, linear_probe
 
+from beacon.models.kinds import Referent
 from beacon.sim.procedural.instructions import EGO_DISTANCES_M, EGO_TURNS
 
 
@@ -55,3 +57,30 @@ def test_the_probe_reads_features_that_carry_the_class_and_not_features_that_do_
         _relation_only(train_y, generator), train_y, _relation_only(test_y, generator), test_y, classes
     )
     assert relation_only["relation"] > 99.0 and relation_only["distance"] < 40.0
+
+
+class _Guesser(torch.nn.Module):
+    """A stand-in model whose nav guess puts all its mass on a fixed cell per sample."""
+
+    CELLS = torch.tensor([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
+
+    def __init__(self, guess_fusion: bool) -> None:
+        super().__init__()
+        self.head = SimpleNamespace(fusion=SimpleNamespace(guess=torch.nn.Linear(1, 1) if guess_fusion else None))
+
+    def forward(self, batch: dict):
+        log_p = torch.full((len(batch["cell"]), 1, 4), -1e9)
+        log_p[torch.arange(len(batch["cell"])), 0, batch["cell"]] = 0.0
+        return SimpleNamespace(head=SimpleNamespace(guess=Referent(log_p, self.CELLS)))
+
+
+def test_the_guess_is_scored_by_its_most_likely_cells_distance_to_the_target():
+    # guessed cells at x = 0, 1, 3, 3 m; targets 0.4, 2.2, 1.9 and 3.0 m away from them
+    batches = [
+        {"cell": torch.tensor([0, 1]), "target_xy": torch.tensor([[0.4, 0.0], [1.0, 2.2]])},
+        {"cell": torch.tensor([3, 3]), "target_xy": torch.tensor([[1.1, 0.0], [3.0, 3.0]])},
+    ]
+    assert guess_within(_Guesser(True), batches) == pytest.approx({"0.5": 25.0, "1": 25.0, "1.5": 25.0})
+    batches[1]["target_xy"][1] = torch.tensor([3.0, 1.2])  # now 1.2 m off
+    assert guess_within(_Guesser(True), batches) == pytest.approx({"0.5": 25.0, "1": 25.0, "1.5": 50.0})
+    assert guess_within(_Guesser(False), batches) is None
