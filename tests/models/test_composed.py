@@ -214,6 +214,25 @@ def test_full_referent_rgb_is_full_referent_with_a_sharp_match_and_the_lifted_co
     assert model.head.fusion.match_scale == 8.0 and model.bev_encoder.image_branch.raw_colour
 
 
+def test_full_guess_is_full_referent_rgb_with_the_nav_guess_the_heads_rate_and_its_schedule_only() -> None:
+    rgb, guess = compose(["experiment=full_referent_rgb"]), compose(["experiment=full_guess"])
+    assert (guess.model.fusion.nav_guess, guess.model.loss.guess_weight) == (True, 1.0)
+    stage2 = guess.optim.stage2
+    assert (stage2.max_steps, stage2.batch_size, stage2.head_lr_multiplier, stage2.bev_lr_multiplier) == (
+        1200,
+        16,
+        1.0,
+        5.0,
+    )
+    assert guess.data.loader.observation_group == 4 and guess.train_images.every_n_steps == 0
+    guess.model.fusion.nav_guess, guess.model.loss.guess_weight = False, 0.0
+    assert guess.model == rgb.model and guess.optim.stage1 == rgb.optim.stage1
+    for key in ("max_steps", "batch_size", "head_lr_multiplier"):
+        stage2[key] = rgb.optim.stage2[key]
+    assert guess.optim == rgb.optim
+    assert build_model(compose(["experiment=full_guess"]).model, GRID).head.fusion.guess is not None
+
+
 def test_full_image_foundation_is_full_with_the_shipped_frozen_image_encoder_only() -> None:
     from safetensors.torch import load_file
 
