@@ -37,6 +37,16 @@ def test_an_option_a_command_does_not_take_is_refused(tmp_path) -> None:
     assert "usage: python -m beacon.registry [-h]" in registry and "unrecognized arguments: json=true" in registry
 
 
+def test_an_option_a_component_does_not_take_is_refused_before_any_stage_trains(tmp_path) -> None:
+    # full_referent_rgb sets the tiny CNN's raw_colour; swapping in the timm image branch leaves it behind
+    run = tmp_path / "run"
+    message = _fails(
+        "train", "experiment=full_referent_rgb", "model/image_branch=timm", f"hydra.run.dir={run}", "data.root=absent"
+    )
+    assert "model.image_branch: TimmImageBranch takes no option raw_colour" in message
+    assert not (run / "stage1").exists()
+
+
 def test_every_baseline_is_an_option_of_the_baseline_group() -> None:
     assert sorted(p.stem for p in (CONFIG_DIR / "baseline").glob("*.yaml")) == sorted(NAMES)
 

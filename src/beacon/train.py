@@ -38,6 +38,7 @@ from beacon.lit.heatmap_images import HeatmapImages
 from beacon.lit.resume import AtomicCheckpointIO, TrainingPosition
 from beacon.lit.stages import STAGES
 from beacon.metrics.evaluation import evaluate, provenance, table
+from beacon.models.composed import check_composition
 from beacon.provenance import git_commit
 from beacon.viz.cases import draw_cases, model_heatmap
 
@@ -81,6 +82,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     stages = list(cfg.stages)
     if not stages or stages[-1] != "stage2" or any(s not in STAGES for s in stages):
         raise ValueError(f"stages must be [stage1, stage2] or [stage2], got {stages}")
+    check_composition(cfg.model)  # a model that cannot be built is refused before Stage 1 trains
     if rank_zero_only.rank == 0:
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))

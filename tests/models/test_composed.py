@@ -214,6 +214,17 @@ def test_full_referent_rgb_is_full_referent_with_a_sharp_match_and_the_lifted_co
     assert model.head.fusion.match_scale == 8.0 and model.bev_encoder.image_branch.raw_colour
 
 
+def test_every_experiment_and_ablation_takes_only_options_its_components_take() -> None:
+    from beacon.models.composed import check_composition
+
+    for experiment in sorted(p.stem for p in (CONFIG_DIR / "experiment").glob("*.yaml")):
+        check_composition(compose([f"experiment={experiment}"]).model)
+    for ablation in sorted(p.stem for p in (CONFIG_DIR / "ablation").glob("*.yaml")):
+        check_composition(compose(["experiment=full", f"+ablation={ablation}"]).model)
+    with pytest.raises(CompositionError, match=r"model\.loss: RegionBCELoss takes no option referent_wieght"):
+        check_composition(compose(["experiment=full", "+model.loss.referent_wieght=1.0"]).model)
+
+
 def test_full_guess_is_full_referent_rgb_with_the_nav_guess_the_heads_rate_and_its_schedule_only() -> None:
     rgb, guess = compose(["experiment=full_referent_rgb"]), compose(["experiment=full_guess"])
     assert (guess.model.fusion.nav_guess, guess.model.loss.guess_weight) == (True, 1.0)

@@ -98,8 +98,28 @@ class BeaconModel(nn.Module):
         }
 
 
+def refuse_unknown_options(model_cfg: DictConfig) -> None:
+    """Refuse an option that a component's class does not take (e.g. a key an experiment sets for one component
+    left behind when a group override swaps in another), naming the kind, the key and the class."""
+    for kind in KINDS:
+        node = model_cfg.get(kind)
+        if not isinstance(node, DictConfig) or "_target_" not in node:
+            continue
+        cls = get_class(node._target_)
+        parameters = inspect.signature(cls.__init__).parameters
+        if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
+            continue
+        unknown = sorted(set(node) - set(parameters) - {"_target_"})
+        if unknown:
+            raise CompositionError(
+                f"model.{kind}: {cls.__name__} takes no option {', '.join(unknown)}; remove it "
+                f"(e.g. ~model.{kind}.{unknown[0]} on the command line)"
+            )
+
+
 def check_composition(model_cfg: DictConfig) -> None:
     """Refuse combinations that cannot train, with the reason (raised before anything heavy is built)."""
+    refuse_unknown_options(model_cfg)
     head = get_class(model_cfg.head._target_)
     loss = get_class(model_cfg.loss._target_)
     if getattr(loss, "requires", None) not in (None, head.output):
