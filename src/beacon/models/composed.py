@@ -98,6 +98,11 @@ class BeaconModel(nn.Module):
         }
 
 
+def takes_fusion(head_cls: type) -> bool:
+    """Whether a head class's constructor names a fusion (the builder then builds one for it)."""
+    return "fusion" in inspect.signature(head_cls.__init__).parameters
+
+
 def refuse_unknown_options(model_cfg: DictConfig) -> None:
     """Refuse an option that a component's class does not take (e.g. a key an experiment sets for one component
     left behind when a group override swaps in another), naming the kind, the key and the class."""
@@ -131,7 +136,7 @@ def check_composition(model_cfg: DictConfig) -> None:
         refuse_both_branches_off(
             get_class(model_cfg.image_branch._target_), get_class(model_cfg.geometry_branch._target_)
         )
-    guesses = "fusion" in inspect.signature(head.__init__).parameters and model_cfg.fusion.get("nav_guess", False)
+    guesses = takes_fusion(head) and model_cfg.fusion.get("nav_guess", False)
     if float(model_cfg.loss.get("guess_weight", 0.0)) > 0 and not guesses:
         raise CompositionError(
             "loss.guess_weight > 0 needs a fusion that guesses the target: model/fusion=referent with "
@@ -168,7 +173,7 @@ def build_model(model_cfg: DictConfig, grid: BEVGrid) -> BeaconModel:
         gate = instantiate_with(model_cfg.gate, gate_context)
         encoder = BEVEncoder(image, geometry, gate, grid.extent_m, grid.cell_m)
         context["bev_channels"] = encoder.out_channels
-    if "fusion" in inspect.signature(head_cls.__init__).parameters:
+    if takes_fusion(head_cls):
         context["fusion"] = instantiate_with(model_cfg.fusion, context)
     head = instantiate_with(model_cfg.head, context)
     loss = instantiate_with(model_cfg.loss, context)
