@@ -34,6 +34,10 @@ def check(component) -> None:
         wrong = VLMOutput(torch.zeros(2, 1), torch.zeros(2, 4, 1), torch.ones(2, 4))
     value = component(good, batch)
     assert value.dim() == 0 and torch.isfinite(value)
+    if component.requires in ("heatmap", "point"):  # a Stage-2 loss: its terms, one by one, sum to it
+        terms = component.terms(good, batch)
+        assert terms and all(term.dim() == 0 for term in terms.values())
+        torch.testing.assert_close(sum(terms.values()), value)
     assert value < component(bad, batch), "a better prediction must have a lower loss"
     value.backward()
     with pytest.raises(ValueError, match="needs"):

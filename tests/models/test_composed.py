@@ -152,6 +152,9 @@ def test_incompatible_combinations_are_refused() -> None:
         build_model(compose(["experiment=full", "model/loss=point"]).model, GRID)
     with pytest.raises(CompositionError, match="needs a heatmap head"):
         build_model(compose(["experiment=full", "model/head=point_mlp"]).model, GRID)
+    stage1_loss = compose(["experiment=full", "model.loss._target_=beacon.models.loss.lm.LanguageModellingLoss"])
+    with pytest.raises(CompositionError, match=r"LanguageModellingLoss has no terms\(output, batch\)"):
+        build_model(stage1_loss.model, GRID)
     cfg = compose(["experiment=full", "model/image_branch=none", "model/geometry_branch=none", "model/gate=identity"])
     with pytest.raises(CompositionError, match="both BEV branches are off"):
         build_model(cfg.model, GRID)
@@ -283,9 +286,38 @@ def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(tiny_tr
     output = model(real_batch)
     assert output.head.guess is not None and output.head.guess.log_p.shape[:2] == (4, 1)
     with_guess = model.loss(output.head, real_batch)
+    terms = model.loss.terms(output.head, real_batch)
+    assert set(terms) == {"region", "referent", "guess"}
+    torch.testing.assert_close(sum(terms.values()), with_guess)
+    logits, region = output.head.logits, real_batch["region_mask"].float()
+    p = torch.sigmoid(logits)
+    bce = -(10.0 * region * torch.log(p) + (1 - region) * torch.log(1 - p)).mean()  # pos_weight 10 (loss/region_bce)
+    torch.testing.assert_close(terms["region"], bce)
     model.loss.guess_weight = 0.0
     assert with_guess > model.loss(output.head, real_batch)  # a cross-entropy is positive
     with_guess.backward()
     assert model.head.fusion.guess.weight.grad.abs().sum() > 0
     with pytest.raises(CompositionError, match="nav_guess"):
         build_model(compose(["experiment=full_referent", "model.loss.guess_weight=1.0"]).model, GRID)
+
+
+def test_stage2_logs_each_term_of_the_loss_and_trains_on_their_sum(tiny_train) -> None:
+    from omegaconf import OmegaConf
+
+    from beacon.lit.stages import Stage2Module
+
+    torch.manual_seed(0)
+    cfg = compose(["experiment=full_guess"])
+    grid = {"extent_m": GRID.extent_m, "cell_m": GRID.cell_m}
+    module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
+    landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:2]
+    batch = collate([tiny_train[k] for k in [*landmarks, 0, 1]])
+    logged = {}
+    module.log = lambda name, value, **options: logged.setdefault(name, float(value))
+    loss = module.training_step(batch, 0)
+    assert set(logged) == {"stage2/loss", "stage2/loss_region", "stage2/loss_referent", "stage2/loss_guess"}
+    parts = [logged[f"stage2/loss_{name}"] for name in ("region", "referent", "guess")]
+    assert logged["stage2/loss"] == pytest.approx(sum(parts)) == pytest.approx(float(loss))
+    assert all(part > 0 for part in parts)
+    loss.backward()
+    assert module.model.head.fusion.guess.weight.grad.abs().sum() > 0

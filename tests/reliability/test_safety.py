@@ -75,15 +75,15 @@ def test_a_non_finite_loss_stops_training_naming_the_batch_and_keeps_the_last_go
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
     loss = module.model.loss
-    original = loss.forward
+    original = loss.terms
     calls = []
 
     def poisoned(*args, **kwargs):
         calls.append(1)
-        value = original(*args, **kwargs)
-        return value * float("nan") if len(calls) == 3 else value
+        terms = original(*args, **kwargs)
+        return {name: value * float("nan") for name, value in terms.items()} if len(calls) == 3 else terms
 
-    loss.forward = poisoned
+    loss.terms = poisoned
     checkpoints = ModelCheckpoint(dirpath=tmp_path / "ckpt", save_last=True, every_n_train_steps=1)
     trainer = L.Trainer(
         accelerator="cpu", max_steps=10, logger=False, callbacks=[checkpoints], enable_progress_bar=False

@@ -98,8 +98,13 @@ class Stage2Module(_Stage):
 
     def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
         output = self.model(batch)
-        loss = self._checked(self.model.loss(output.head, batch), batch, batch_index)
-        self.log("stage2/loss", loss, prog_bar=True, batch_size=len(batch["instruction"]))
+        terms = self.model.loss.terms(output.head, batch)
+        loss = self._checked(sum(terms.values()), batch, batch_index)
+        size = len(batch["instruction"])
+        self.log("stage2/loss", loss, prog_bar=True, batch_size=size)
+        if len(terms) > 1:
+            for name, term in terms.items():
+                self.log(f"stage2/loss_{name}", term.detach(), batch_size=size)
         return loss
 
     def validation_step(self, batch: dict, batch_index: int) -> None:

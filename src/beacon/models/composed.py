@@ -127,6 +127,11 @@ def check_composition(model_cfg: DictConfig) -> None:
     refuse_unknown_options(model_cfg)
     head = get_class(model_cfg.head._target_)
     loss = get_class(model_cfg.loss._target_)
+    if not callable(getattr(loss, "terms", None)):
+        raise CompositionError(
+            f"loss {model_cfg.loss._target_} has no terms(output, batch), which Stage 2 logs and sums: subclass "
+            "beacon.models.loss.terms.TermsLoss (docs/adding_a_module.md)"
+        )
     if getattr(loss, "requires", None) not in (None, head.output):
         raise CompositionError(
             f"loss {model_cfg.loss._target_} needs a {loss.requires} head, but head "

@@ -157,7 +157,10 @@ class Head(Protocol):
 
 @runtime_checkable
 class Loss(Protocol):
-    """Scalar training loss of a :class:`HeadOutput` (or LM logits for Stage 1) against the batch."""
+    """Scalar training loss of a :class:`HeadOutput` (or LM logits for Stage 1) against the batch. A Stage-2 loss
+    (``requires`` is the head output it scores, "heatmap" or "point") also has ``terms(output, batch)`` ->
+    {name: scalar}, whose sum is the loss and which training logs one by one
+    (:class:`beacon.models.loss.terms.TermsLoss`)."""
 
     def __call__(self, output, batch: dict) -> torch.Tensor: ...
 

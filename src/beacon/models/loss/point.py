@@ -6,11 +6,12 @@ import torch
 from torch import nn
 
 from beacon.models.kinds import HeadOutput
+from beacon.models.loss.terms import TermsLoss
 from beacon.registry import register
 
 
 @register("loss", "point")
-class PointLoss(nn.Module):
+class PointLoss(TermsLoss):
     """Smooth-L1 (``beta`` metres) on agent-frame xy, summed over x and y, mean over the batch."""
 
     requires = "point"
@@ -19,8 +20,10 @@ class PointLoss(nn.Module):
         super().__init__()
         self.beta = beta
 
-    def forward(self, output: HeadOutput, batch: dict) -> torch.Tensor:
+    def terms(self, output: HeadOutput, batch: dict) -> dict[str, torch.Tensor]:
+        """{"point": the smooth-L1}."""
         if output.kind != "point":
             raise ValueError(f"loss=point needs a point head, got a {output.kind} head; use loss=region_bce")
         target = batch["target_xy"].to(output.xy.dtype)
-        return nn.functional.smooth_l1_loss(output.xy, target, beta=self.beta, reduction="none").sum(-1).mean()
+        error = nn.functional.smooth_l1_loss(output.xy, target, beta=self.beta, reduction="none")
+        return {"point": error.sum(-1).mean()}

@@ -9,11 +9,12 @@ from torch import nn
 
 from beacon.models.kinds import HeadOutput
 from beacon.models.loss.referent_cross_entropy import referent_loss
+from beacon.models.loss.terms import TermsLoss
 from beacon.registry import register
 
 
 @register("loss", "region_bce")
-class RegionBCELoss(nn.Module):
+class RegionBCELoss(TermsLoss):
     """Mean over cells of BCE(logits, region_mask); cells outside the region are the explicit negatives.
     ``pos_weight`` > 1 up-weights the (few) region cells. ``referent_weight`` > 0 adds that times the referent
     cross-entropy (needs a fusion that locates referents, ``fusion=referent``, and a dataset with ``referred_xy``);
@@ -39,12 +40,13 @@ class RegionBCELoss(nn.Module):
         self.pos_weight, self.referent_weight, self.guess_weight = pos_weight, referent_weight, guess_weight
         self.referent_sigma_m, self.grid_extent_m = referent_sigma_m, grid_extent_m
 
-    def forward(self, output: HeadOutput, batch: dict) -> torch.Tensor:
+    def terms(self, output: HeadOutput, batch: dict) -> dict[str, torch.Tensor]:
+        """{"region": the BCE} and, when their weights are > 0, "referent" and "guess", each times its weight."""
         if output.kind != "heatmap":
             raise ValueError(f"loss=region_bce needs a heatmap head, got a {output.kind} head; use loss=point")
         target = batch["region_mask"].to(output.logits.dtype)
         weight = torch.tensor(self.pos_weight, dtype=output.logits.dtype, device=output.logits.device)
-        loss = nn.functional.binary_cross_entropy_with_logits(output.logits, target, pos_weight=weight)
+        terms = {"region": nn.functional.binary_cross_entropy_with_logits(output.logits, target, pos_weight=weight)}
         if self.referent_weight > 0:
             if output.referent is None:
                 raise ValueError(
@@ -52,7 +54,7 @@ class RegionBCELoss(nn.Module):
                 )
             referred = batch.get("referred_xy") or [None] * len(target)
             extra = referent_loss(output.referent, referred, self.referent_sigma_m, self.grid_extent_m)
-            loss = loss + self.referent_weight * extra
+            terms["referent"] = self.referent_weight * extra
         if self.guess_weight > 0:
             if output.guess is None:
                 raise ValueError(
@@ -61,5 +63,5 @@ class RegionBCELoss(nn.Module):
                 )
             targets = [[point] for point in batch["target_xy"].tolist()]
             extra = referent_loss(output.guess, targets, self.referent_sigma_m, self.grid_extent_m)
-            loss = loss + self.guess_weight * extra
-        return loss
+            terms["guess"] = self.guess_weight * extra
+        return terms
