@@ -4,10 +4,12 @@ An ego instruction ("turn left and move forward 2.5 meters") names one of 16 tar
 relations × four distances. The decoder can place such a target from F_NAV alone (up to the snap to free space), so
 if a linear map on F_NAV does not tell the 16 apart, the instruction states are what hold the ego family back; if it
 does, the decoder is slow to use them. The probe: a multinomial logistic regression on the [NAV] states of the
-train split's ego samples, scored on the val split's. Beside it, the ceiling of a predictor that reads the
-instruction perfectly and ignores the scene: how often the unsnapped point (distance × direction) lies within
-0.5 / 1.0 / 1.5 m of the stored target. For a model whose fusion guesses the target from [NAV] alone
-(``model.fusion.nav_guess``), also how often the guess's most likely cell lies within those radii of the target.
+train split's ego samples, scored on the val split's, and the same probe on the mean of the final hidden states
+over the instruction's tokens and [NAV] (does the sequence say more than its [NAV] summary?). Beside them, the
+ceiling of a predictor that reads the instruction perfectly and ignores the scene: how often the unsnapped point
+(distance × direction) lies within 0.5 / 1.0 / 1.5 m of the stored target. For a model whose fusion guesses the
+target from [NAV] alone (``model.fusion.nav_guess``), also how often the guess's most likely cell lies within those
+radii of the target.
 
     python experiments/foundation/nav_probe.py RUN_DIR [RUN_DIR ...] --out experiments/foundation/runs/NAME/metrics.json
 """
@@ -27,6 +29,7 @@ from beacon.data.datamodule import collate
 from beacon.data.store import open_split
 from beacon.lit.checkpoint import load_stage2
 from beacon.metrics.located import located_xy
+from beacon.models.fusion.token_mean import token_mean
 from beacon.sim.procedural.instructions import EGO_DISTANCES_M, EGO_TURNS
 
 THRESHOLDS_M = (0.5, 1.0, 1.5)
@@ -58,9 +61,14 @@ def batches_of(samples: list[dict], batch_size: int = 32) -> list[dict]:
 
 
 @torch.no_grad()
-def nav_states(model, batches: list[dict]) -> torch.Tensor:
-    """F_NAV (N, D) of the batches' samples."""
-    return torch.cat([model.vlm(batch).nav.float() for batch in tqdm(batches, desc="F_NAV", leave=False, disable=None)])
+def instruction_states(model, batches: list[dict]) -> tuple[torch.Tensor, torch.Tensor]:
+    """F_NAV (N, D) and the mean of the final hidden states over the instruction tokens and [NAV] (N, D)."""
+    nav, pooled = [], []
+    for batch in tqdm(batches, desc="F_NAV", leave=False, disable=None):
+        output = model.vlm(batch)
+        nav.append(output.nav.float())
+        pooled.append(token_mean(output.hidden.float(), output.hidden_mask.bool()))
+    return torch.cat(nav), torch.cat(pooled)
 
 
 @torch.no_grad()
@@ -131,15 +139,15 @@ def main() -> None:
     }
     for run in args.runs:
         model = load_stage2(run / "stage2" / "checkpoints" / "last.ckpt").model.eval()
-        scores = linear_probe(
-            nav_states(model, train_batches),
-            train_labels,
-            nav_states(model, val_batches),
-            val_labels,
-            result["classes"],
+        (train_nav, train_pooled), (val_nav, val_pooled) = (
+            instruction_states(model, train_batches),
+            instruction_states(model, val_batches),
         )
-        result["runs"][str(run)] = {"nav_linear_probe": scores}
+        scores = linear_probe(train_nav, train_labels, val_nav, val_labels, result["classes"])
+        pooled = linear_probe(train_pooled, train_labels, val_pooled, val_labels, result["classes"])
+        result["runs"][str(run)] = {"nav_linear_probe": scores, "token_mean_linear_probe": pooled}
         print(run, "F_NAV linear probe on the val ego samples (%):", {k: round(v, 1) for k, v in scores.items()})
+        print(run, "the same on the instruction tokens' mean state (%):", {k: round(v, 1) for k, v in pooled.items()})
         guess = guess_within(model, val_batches)
         if guess is not None:
             result["runs"][str(run)]["guess_within_m"] = guess

@@ -154,3 +154,26 @@ def test_the_nav_guess_is_a_distribution_from_nav_alone_drawn_as_one_more_refere
     fusion.train()
     fusion(bev, nav, hidden, mask).logits.sum().backward()
     assert fusion.guess.weight.grad.abs().sum() > 0
+
+
+def test_the_guess_from_nav_and_tokens_reads_the_mean_token_state_beside_nav() -> None:
+    torch.manual_seed(0)
+    fusion = ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, nav_guess=True, guess_from="nav_and_tokens")
+    fusion.eval()
+    bev, nav, hidden, mask = _inputs()
+    with torch.no_grad():
+        out = fusion(bev, nav, hidden, mask)
+        # by hand: the LayerNormed [NAV] state and the plain mean of the LayerNormed token states under the mask
+        normed = fusion.text_norm(hidden)
+        means = torch.stack([normed[b][mask[b].bool()].mean(0) for b in range(len(nav))])
+        expected = torch.log_softmax(fusion.guess(torch.cat([fusion.text_norm(nav), means], dim=-1)), dim=-1)
+        torch.testing.assert_close(out.guess.log_p[:, 0], expected)
+        # the scene does not enter it; the token states do, where the mask lets them
+        assert torch.allclose(fusion(torch.randn_like(bev), nav, hidden, mask).guess.log_p, out.guess.log_p)
+        hidden_elsewhere = torch.where(mask.bool()[..., None], hidden, torch.randn_like(hidden))
+        assert torch.allclose(fusion(bev, nav, hidden_elsewhere, mask).guess.log_p, out.guess.log_p, atol=1e-6)
+        assert not torch.allclose(
+            fusion(bev, nav, hidden + 1.0 * torch.randn_like(hidden), mask).guess.log_p, out.guess.log_p
+        )
+    with pytest.raises(ValueError, match="guess_from"):
+        ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, nav_guess=True, guess_from="tokens")

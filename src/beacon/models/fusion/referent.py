@@ -15,10 +15,11 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
 3. for every cell and referent: p_r / max p_r, and the cell's offset from μ_r along the agent→μ_r direction and
    across it, and its length (÷ extent) — so "behind", "left of" and "between" become fixed patterns in the
    referents' frames;
-4. with ``nav_guess``: a distribution over the cells of where the target itself is, a linear map of [NAV] alone
-   and a softmax over the cells (``FusionOutput.guess``, which ``loss.guess_weight`` supervises with every
-   sample's target), drawn as one more referent's channels — a direct path for targets the words fix (the ego
-   family; for the others it can only learn a prior);
+4. with ``nav_guess``: a distribution over the cells of where the target itself is, a linear map of the
+   LayerNormed [NAV] state (``guess_from="nav"``) or of it and the mean of the instruction's token states
+   (``"nav_and_tokens"``), and a softmax over the cells (``FusionOutput.guess``, which ``loss.guess_weight``
+   supervises with every sample's target), drawn as one more referent's channels — a direct path for targets the
+   words fix (the ego family; for the others it can only learn a prior);
 5. [cell features, coordinates, referent channels, NAV→BEV map] → 3×3 convolutions with ``dilations`` (the first
    FiLM-modulated by [NAV]) → 1×1 → logits, upsampled bilinearly to G.
 """
@@ -31,12 +32,15 @@ from torch import nn
 from beacon.geometry import BEVGrid
 from beacon.models.fusion.cell_coordinates import coordinate_channels
 from beacon.models.fusion.nav_to_bev import NavToBEV
+from beacon.models.fusion.token_mean import token_mean
 from beacon.models.kinds import FusionOutput, Referent
 from beacon.registry import register
 
 #: Channels per referent: the normalised distribution, the offset along and across the agent→referent
 #: direction, and the offset's length.
 REFERENT_CHANNELS = 4
+#: What the nav guess reads: the [NAV] state, or it and the mean of the instruction's token states.
+GUESS_INPUTS = ("nav", "nav_and_tokens")
 
 
 @register("fusion", "referent")
@@ -61,6 +65,7 @@ class ReferentFusion(nn.Module):
         dilations: tuple[int, ...] = (1, 2, 4, 1),
         match_scale: float | None = None,
         nav_guess: bool = False,
+        guess_from: str = "nav",
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -72,6 +77,9 @@ class ReferentFusion(nn.Module):
         self.match_scale = channels**-0.5 if match_scale is None else float(match_scale)
         if self.match_scale <= 0:
             raise ValueError(f"match_scale must be > 0, got {match_scale}")
+        if guess_from not in GUESS_INPUTS:
+            raise ValueError(f"guess_from must be one of {GUESS_INPUTS}, got {guess_from!r}")
+        self.guess_from = guess_from
         coords = coordinate_channels(grid, work_size)
         self.register_buffer("coords", coords, persistent=False)
         # the working cells' centres in metres, (S², 2): the first two coordinate channels times the extent
@@ -83,7 +91,8 @@ class ReferentFusion(nn.Module):
         self.pool = nn.MultiheadAttention(channels, 1, kdim=nav_dim, vdim=nav_dim, batch_first=True)
         self.reference = nn.Linear(channels, channels)
         self.nav_to_bev = NavToBEV(nav_dim, work_size, nav_channels, nav_start_size)
-        self.guess = nn.Linear(nav_dim, work_size * work_size) if nav_guess else None
+        guess_inputs = nav_dim * (1 + (guess_from == "nav_and_tokens"))
+        self.guess = nn.Linear(guess_inputs, work_size * work_size) if nav_guess else None
         width = channels + 5 + REFERENT_CHANNELS * (referents + bool(nav_guess)) + nav_channels
         self.film = nn.Linear(nav_dim, 2 * channels)
         self.layers = nn.ModuleList()
@@ -143,7 +152,10 @@ class ReferentFusion(nn.Module):
         nav_normed = self.text_norm(nav)
         guess = None
         if self.guess is not None:
-            guess = Referent(torch.log_softmax(self.guess(nav_normed), dim=-1)[:, None], self.centres)
+            read = nav_normed
+            if self.guess_from == "nav_and_tokens":
+                read = torch.cat([nav_normed, token_mean(self.text_norm(hidden), hidden_mask.bool())], dim=-1)
+            guess = Referent(torch.log_softmax(self.guess(read), dim=-1)[:, None], self.centres)
             p_guess = guess.log_p.exp()
             drawn.append(self.referent_channels(p_guess, self.mean_position(p_guess)))
         x = torch.cat([*drawn, self.nav_to_bev(nav)], dim=1)
