@@ -5,11 +5,11 @@ relations × four distances. The decoder can place such a target from F_NAV alon
 if a linear map on F_NAV does not tell the 16 apart, the instruction states are what hold the ego family back; if it
 does, the decoder is slow to use them. The probe: a multinomial logistic regression on the [NAV] states of the
 train split's ego samples, scored on the val split's, and the same probe on the mean of the final hidden states
-over the instruction's tokens and [NAV] (does the sequence say more than its [NAV] summary?). Beside them, the
-ceiling of a predictor that reads the instruction perfectly and ignores the scene: how often the unsnapped point
-(distance × direction) lies within 0.5 / 1.0 / 1.5 m of the stored target. For a model whose fusion guesses the
-target from [NAV] alone (``model.fusion.nav_guess``), also how often the guess's most likely cell lies within those
-radii of the target.
+over the instruction's tokens and [NAV], each LayerNormed (does the sequence say more than its [NAV] summary?).
+Beside them, the ceiling of a predictor that reads the instruction perfectly and ignores the scene: how often the
+unsnapped point (distance × direction) lies within 0.5 / 1.0 / 1.5 m of the stored target. For a model whose
+fusion guesses the target (``model.fusion.nav_guess``), also how often the guess's most likely cell lies within
+those radii of the target.
 
     python experiments/foundation/nav_probe.py RUN_DIR [RUN_DIR ...] --out experiments/foundation/runs/NAME/metrics.json
 """
@@ -62,12 +62,15 @@ def batches_of(samples: list[dict], batch_size: int = 32) -> list[dict]:
 
 @torch.no_grad()
 def instruction_states(model, batches: list[dict]) -> tuple[torch.Tensor, torch.Tensor]:
-    """F_NAV (N, D) and the mean of the final hidden states over the instruction tokens and [NAV] (N, D)."""
+    """F_NAV (N, D) and the mean of the LayerNormed final hidden states over the instruction tokens and [NAV]
+    (N, D) — what ``guess_from=nav_and_tokens`` reads, up to the LayerNorm's per-feature scale and shift, which the
+    probe's standardisation removes."""
     nav, pooled = [], []
-    for batch in tqdm(batches, desc="F_NAV", leave=False, disable=None):
+    for batch in tqdm(batches, desc="instruction states", leave=False, disable=None):
         output = model.vlm(batch)
+        hidden = output.hidden.float()
         nav.append(output.nav.float())
-        pooled.append(token_mean(output.hidden.float(), output.hidden_mask.bool()))
+        pooled.append(token_mean(torch.nn.functional.layer_norm(hidden, hidden.shape[-1:]), output.hidden_mask.bool()))
     return torch.cat(nav), torch.cat(pooled)
 
 

@@ -152,7 +152,7 @@ def test_incompatible_combinations_are_refused() -> None:
         build_model(compose(["experiment=full", "model/loss=point"]).model, GRID)
     with pytest.raises(CompositionError, match="needs a heatmap head"):
         build_model(compose(["experiment=full", "model/head=point_mlp"]).model, GRID)
-    stage1_loss = compose(["experiment=full", "model.loss._target_=beacon.models.loss.lm.LanguageModellingLoss"])
+    stage1_loss = compose(["experiment=full", "model/loss=lm"])
     with pytest.raises(CompositionError, match=r"LanguageModellingLoss has no terms\(output, batch\)"):
         build_model(stage1_loss.model, GRID)
     cfg = compose(["experiment=full", "model/image_branch=none", "model/geometry_branch=none", "model/gate=identity"])
@@ -305,19 +305,32 @@ def test_stage2_logs_each_term_of_the_loss_and_trains_on_their_sum(tiny_train) -
     from omegaconf import OmegaConf
 
     from beacon.lit.stages import Stage2Module
+    from beacon.models.loss.referent_cross_entropy import referent_loss
 
     torch.manual_seed(0)
-    cfg = compose(["experiment=full_guess"])
+    cfg = compose(["experiment=full_guess", "model.loss.referent_weight=4.0", "model.fusion.guess_from=nav_and_tokens"])
     grid = {"extent_m": GRID.extent_m, "cell_m": GRID.cell_m}
-    module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
+    module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2)).eval()
+    assert module.model.head.fusion.guess.in_features == 2 * module.model.vlm.hidden_size
     landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:2]
     batch = collate([tiny_train[k] for k in [*landmarks, 0, 1]])
     logged = {}
     module.log = lambda name, value, **options: logged.setdefault(name, float(value))
     loss = module.training_step(batch, 0)
     assert set(logged) == {"stage2/loss", "stage2/loss_region", "stage2/loss_referent", "stage2/loss_guess"}
-    parts = [logged[f"stage2/loss_{name}"] for name in ("region", "referent", "guess")]
-    assert logged["stage2/loss"] == pytest.approx(sum(parts)) == pytest.approx(float(loss))
-    assert all(part > 0 for part in parts)
+    # each logged term against the same forward pass scored by hand (eval mode: the forward is deterministic)
+    with torch.no_grad():
+        head = module.model(batch).head
+    p, region = torch.sigmoid(head.logits), batch["region_mask"].float()
+    bce = -(10.0 * region * torch.log(p) + (1 - region) * torch.log(1 - p)).mean()  # pos_weight 10 (loss/region_bce)
+    targets = [[xy] for xy in batch["target_xy"].tolist()]
+    expected = {
+        "region": float(bce),
+        "referent": 4.0 * float(referent_loss(head.referent, batch["referred_xy"], 0.4, GRID.extent_m)),
+        "guess": float(referent_loss(head.guess, targets, 0.4, GRID.extent_m)),
+    }
+    for name, value in expected.items():
+        assert logged[f"stage2/loss_{name}"] == pytest.approx(value, rel=1e-4), name
+    assert logged["stage2/loss"] == pytest.approx(sum(expected.values()), rel=1e-4)
     loss.backward()
     assert module.model.head.fusion.guess.weight.grad.abs().sum() > 0

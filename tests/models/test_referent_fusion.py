@@ -177,3 +177,5 @@ def test_the_guess_from_nav_and_tokens_reads_the_mean_token_state_beside_nav() -
         )
     with pytest.raises(ValueError, match="guess_from"):
         ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, nav_guess=True, guess_from="tokens")
+    with pytest.raises(ValueError, match="needs nav_guess=true"):
+        ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, guess_from="nav_and_tokens")

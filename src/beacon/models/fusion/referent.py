@@ -79,6 +79,8 @@ class ReferentFusion(nn.Module):
             raise ValueError(f"match_scale must be > 0, got {match_scale}")
         if guess_from not in GUESS_INPUTS:
             raise ValueError(f"guess_from must be one of {GUESS_INPUTS}, got {guess_from!r}")
+        if guess_from != "nav" and not nav_guess:
+            raise ValueError(f"guess_from={guess_from!r} needs nav_guess=true: there is no guess to read it")
         self.guess_from = guess_from
         coords = coordinate_channels(grid, work_size)
         self.register_buffer("coords", coords, persistent=False)

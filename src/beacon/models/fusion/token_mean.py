@@ -8,5 +8,6 @@ import torch
 def token_mean(hidden: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """hidden (B, T, D), mask (B, T) bool (the instruction tokens and [NAV]) -> the mean over each sample's masked
     positions (B, D); a sample with none gives zeros."""
-    weight = mask.to(hidden.dtype).unsqueeze(-1)
-    return (hidden * weight).sum(1) / weight.sum(1).clamp_min(1.0)
+    kept = mask.unsqueeze(-1)
+    total = torch.where(kept, hidden, torch.zeros((), dtype=hidden.dtype, device=hidden.device)).sum(1)
+    return total / kept.sum(1).clamp_min(1).to(hidden.dtype)
