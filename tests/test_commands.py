@@ -13,10 +13,10 @@ import yaml
 from omegaconf import OmegaConf
 
 from beacon.baselines.scoring import NAMES
-from beacon.config import CONFIG_DIR, compose
-from beacon.lit.stages import Stage2Module
+from beacon.config import CONFIG_DIR
 from tests import processes
 from tests.lit.conftest import beacon
+from tests.smoke_model import smoke_config, untrained_stage2
 
 pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
 
@@ -75,9 +75,8 @@ def test_eval_writes_where_hydra_is_told_and_hydra_writes_nothing_itself(tiny_da
 
 def _checkpoint_in_a_run(run: Path, data_root: Path) -> Path:
     """An untrained Stage-2 checkpoint where training writes it, beside the run's config.yaml naming its data."""
-    cfg = compose(["experiment=smoke", f"data.root={data_root}"])
-    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
-    module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
+    cfg = smoke_config(f"data.root={data_root}")
+    module = untrained_stage2(f"data.root={data_root}")
     checkpoint = run / "stage2" / "checkpoints" / "last.ckpt"
     checkpoint.parent.mkdir(parents=True)
     torch.save({"hyper_parameters": dict(module.hparams), "state_dict": module.state_dict()}, checkpoint)

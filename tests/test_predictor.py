@@ -5,25 +5,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from omegaconf import OmegaConf
 
 from beacon import Predictor
-from beacon.config import compose
 from beacon.data import open_split
 from beacon.data.datamodule import collate
 from beacon.data.validate import InputError
 from beacon.geometry import BEVGrid
-from beacon.lit.stages import Stage2Module
 from beacon.predictor import heatmap_modes
 from tests import processes
+from tests.smoke_model import untrained_stage2
 
 
 @pytest.fixture(scope="module")
 def module_and_data(tiny_dataset):
-    cfg = compose(["experiment=smoke"])
-    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     torch.manual_seed(0)
-    module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2)).eval()
+    module = untrained_stage2().eval()
     return module, open_split(tiny_dataset, "val")
 
 

@@ -6,12 +6,10 @@ import sys
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
 
-from beacon.config import compose
-from beacon.lit.stages import Stage2Module
 from beacon.viz.predictions import choose
 from tests import processes
+from tests.smoke_model import untrained_stage2
 
 
 def test_choose_takes_best_median_and_worst_thirds() -> None:
@@ -21,9 +19,7 @@ def test_choose_takes_best_median_and_worst_thirds() -> None:
 
 
 def test_command_writes_pictures_and_an_index(tiny_dataset, tmp_path) -> None:
-    cfg = compose(["experiment=smoke"])
-    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
-    module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
+    module = untrained_stage2()
     checkpoint = tmp_path / "m.ckpt"
     torch.save({"hyper_parameters": dict(module.hparams), "state_dict": module.state_dict()}, checkpoint)
     out = tmp_path / "pictures"

@@ -64,15 +64,10 @@ def test_follows_swap_separates_reading_from_ignoring(tiny_dataset, tmp_path, ig
 
 
 def test_reusing_the_views_bev_features_changes_nothing(tiny_dataset) -> None:
-    from omegaconf import OmegaConf
-
-    from beacon.config import compose
     from beacon.data.datamodule import collate
-    from beacon.lit.stages import Stage2Module
+    from tests.smoke_model import untrained_stage2
 
-    cfg = compose(["experiment=smoke"])
-    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
-    model = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2)).model.eval()
+    model = untrained_stage2().model.eval()
     dataset = open_split(tiny_dataset, "val")
     batch = collate([dataset[i] for i in range(4)])
     batch["instruction"] = ["go behind the red sofa"] * 4

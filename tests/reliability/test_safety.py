@@ -61,19 +61,16 @@ def test_an_interrupted_checkpoint_write_leaves_the_previous_file_whole(tmp_path
 def test_a_non_finite_loss_stops_training_naming_the_batch_and_keeps_the_last_good_checkpoint(tmp_path) -> None:
     import lightning as L
     from lightning.pytorch.callbacks import ModelCheckpoint
-    from omegaconf import OmegaConf
 
-    from beacon.config import compose
     from beacon.data.datamodule import BeaconDataModule
-    from beacon.lit.stages import NonFiniteLossError, Stage2Module
+    from beacon.lit.stages import NonFiniteLossError
     from tests.data.conftest import build_tiny
+    from tests.smoke_model import untrained_stage2
 
     root = build_tiny(tmp_path / "data")
-    cfg = compose(["experiment=smoke", f"data.root={root}"])
     data = BeaconDataModule(str(root), batch_size=4, num_workers=0)
     data.setup()
-    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
-    module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
+    module = untrained_stage2(f"data.root={root}")
     loss = module.model.loss
     original = loss.terms
     calls = []
