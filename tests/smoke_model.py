@@ -19,8 +19,9 @@ def smoke_config(*overrides: str) -> DictConfig:
     )
 
 
-def untrained_stage2(*overrides: str) -> Stage2Module:
-    """A freshly initialised Stage-2 module of :func:`smoke_config` (the current torch seed draws its weights)."""
-    cfg = smoke_config(*overrides)
+def untrained_stage2(cfg: DictConfig | None = None) -> Stage2Module:
+    """A freshly initialised Stage-2 module of ``cfg`` (default :func:`smoke_config`; the current torch seed draws
+    its weights)."""
+    cfg = smoke_config() if cfg is None else cfg
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     return Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))

@@ -76,7 +76,7 @@ def test_eval_writes_where_hydra_is_told_and_hydra_writes_nothing_itself(tiny_da
 def _checkpoint_in_a_run(run: Path, data_root: Path) -> Path:
     """An untrained Stage-2 checkpoint where training writes it, beside the run's config.yaml naming its data."""
     cfg = smoke_config(f"data.root={data_root}")
-    module = untrained_stage2(f"data.root={data_root}")
+    module = untrained_stage2(cfg)
     checkpoint = run / "stage2" / "checkpoints" / "last.ckpt"
     checkpoint.parent.mkdir(parents=True)
     torch.save({"hyper_parameters": dict(module.hparams), "state_dict": module.state_dict()}, checkpoint)

@@ -1,5 +1,6 @@
 # @package _global_
-# A few steps of both stages of a narrow `full` on a tiny dataset, then evaluation: the end-to-end check of `make test` (< 1 minute).
+# A few steps of both stages of a narrow `full` on a tiny dataset, then evaluation: the end-to-end check of
+# `make test` (< 1 minute).
 defaults:
   - full
 
@@ -14,8 +15,8 @@ data:
 optim:
   stage1: {max_steps: 2, batch_size: 4, warmup_steps: 1}
   stage2: {max_steps: 2, batch_size: 4, warmup_steps: 1}
-# The components of `full` at a fraction of their widths (and, above, a quarter of its BEV cells): every test that trains it checks wiring, resuming,
-# determinism or the files a run writes, none its accuracy.
+# The components of `full` at a fraction of their widths (and, above, a quarter of its BEV cells): every test
+# that trains it checks wiring, resuming, determinism or the files a run writes, none its accuracy.
 model:
   vlm: {vision_width: 32, vision_layers: 1, text_width: 64, text_layers: 1, heads: 2}
   geometry_branch: {out_channels: 32}

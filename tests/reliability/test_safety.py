@@ -70,7 +70,7 @@ def test_a_non_finite_loss_stops_training_naming_the_batch_and_keeps_the_last_go
     root = build_tiny(tmp_path / "data")
     data = BeaconDataModule(str(root), batch_size=4, num_workers=0)
     data.setup()
-    module = untrained_stage2(f"data.root={root}")
+    module = untrained_stage2()
     loss = module.model.loss
     original = loss.terms
     calls = []
