@@ -28,7 +28,7 @@ from benchmark_report import REPO_ROOT, machine_description, write_section
 REFERENCE = "9e8433a"  # the data build before this benchmark's speed-ups (issue 22)
 SCENES = ("train-0005", "train-0017", "train-0042", "train-0100", "train-0150", "val-0003", "val-0021")
 PARTS = {  # cProfile function names -> the part of the build they are
-    "render": "render (main views and the estimate's window)",
+    "render_many": "render (main views and the estimate's window)",
     "_instructions": "instructions (targets, snapping, reachability)",
     "world_grid": "scene's free-space grid",
     "generate_scene": "scene generation",

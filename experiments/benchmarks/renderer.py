@@ -1,9 +1,11 @@
 """Procedural renderer benchmark: 4-view RGB-D samples per second, the shipped tiled renderer against the reference.
 
-The shipped default (``tile=56``: each view split into 56-pixel tiles, each tile traced against the primitives in
-its frustum only) against the reference ``tile=None`` (every ray against every primitive in one vectorised pass),
-measured in the same run on one scene and one free pose. A sample is one ``Renderer.render`` call: rgb (4, S, S, 3)
-uint8, depth (4, S, S) float32. The images of both are compared exactly.
+The shipped default (``tile=14``: each view split into 14-pixel tiles, each tile traced against the primitives in
+its frustum only, all tiles in a few batched passes) against the reference ``tile=None`` (every ray against every
+primitive in one vectorised pass), measured in the same run on one scene and one free pose. A sample is one
+``Renderer.render`` call: rgb (4, S, S, 3) uint8, depth (4, S, S) float32. One more row renders the data build's
+window of a traversability estimate: 9 poses at 24², shipped as one ``render_many`` call, the reference one call
+per pose. The images of both are compared exactly.
 
     python experiments/benchmarks/renderer.py                       # 112² and 448², prints markdown
     python experiments/benchmarks/renderer.py --write docs/benchmarks.md
@@ -22,8 +24,9 @@ from beacon.sim.procedural.renderer import Renderer, RigSpec
 from beacon.sim.procedural.scene import generate_scene
 from beacon.sim.protocol import Pose
 
-SHIPPED_TILE = 56
+SHIPPED_TILE = 14
 SCENE_SEED, TIMESTEP = 4, 2
+WINDOW_SIZE, WINDOW_SHOTS = 24, 9  # the default build's window image side and a typical window's poses
 
 
 def free_pose(scene) -> Pose:
@@ -47,17 +50,49 @@ def run(sizes: list[int], repeats: int) -> list[dict]:
         shipped, reference = (renderers[name].render(pose, TIMESTEP) for name in ("shipped", "reference"))
         identical = np.array_equal(shipped.rgb, reference.rgb) and np.array_equal(shipped.depth, reference.depth)
         rows.append(
-            dict(size=size, shipped=1 / seconds["shipped"], reference=1 / seconds["reference"], identical=identical)
+            dict(
+                image=f"{size}²",
+                shipped=1 / seconds["shipped"],
+                reference=1 / seconds["reference"],
+                identical=identical,
+            )
         )
         print(f"done {size}²", flush=True)
+    shots = window_shots(scene)
+    shipped, reference = Renderer(scene, tile=SHIPPED_TILE), Renderer(scene, tile=None)
+    seconds = {
+        "shipped": median_seconds(lambda: shipped.render_many(shots, WINDOW_SIZE), repeats),
+        "reference": median_seconds(lambda: [reference.render(p, t, WINDOW_SIZE) for p, t in shots], repeats),
+    }
+    together = shipped.render_many(shots, WINDOW_SIZE)
+    alone = [reference.render(p, t, WINDOW_SIZE) for p, t in shots]
+    identical = all(
+        np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth, b.depth) for a, b in zip(together, alone, strict=True)
+    )
+    rows.append(
+        dict(
+            image=f"{WINDOW_SHOTS} × {WINDOW_SIZE}² (window)",
+            shipped=WINDOW_SHOTS / seconds["shipped"],
+            reference=WINDOW_SHOTS / seconds["reference"],
+            identical=identical,
+        )
+    )
     return rows
+
+
+def window_shots(scene) -> list[tuple[Pose, int]]:
+    """Free poses spread over the scene at two timesteps, as an estimate's window of poses near its targets."""
+    free = np.argwhere(scene.world_grid(0.1))
+    cells = [free[(k * len(free)) // WINDOW_SHOTS] for k in range(WINDOW_SHOTS)]
+    return [(Pose(*((cell + 0.5) * 0.1).tolist(), 0.7 * k), TIMESTEP + k % 2) for k, cell in enumerate(cells)]
 
 
 def markdown(rows: list[dict], repeats: int) -> str:
     lines = [
         "### Procedural renderer (`experiments/benchmarks/renderer.py`)",
         "",
-        f"Scene seed {SCENE_SEED}, one free pose, timestep {TIMESTEP}; one sample = 4 views of RGB-D; median of "
+        f"Scene seed {SCENE_SEED}, one free pose, timestep {TIMESTEP} (the window: {WINDOW_SHOTS} free poses at two "
+        "timesteps); one sample = 4 views of RGB-D; median of "
         f"{repeats} renders after a warm-up. Shipped: `tile={SHIPPED_TILE}` (frustum-culled tiles); reference: "
         "`tile=None` (every ray against every primitive). `ratio` = shipped samples/s ÷ reference samples/s (above 1 "
         "is faster); `identical` = `np.array_equal` on rgb and on depth. One torch thread, as each data-build "
@@ -68,7 +103,7 @@ def markdown(rows: list[dict], repeats: int) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r['size']}² | {r['shipped']:.2f} | {r['reference']:.2f} | {r['shipped'] / r['reference']:.2f} | "
+            f"| {r['image']} | {r['shipped']:.2f} | {r['reference']:.2f} | {r['shipped'] / r['reference']:.2f} | "
             f"{'yes' if r['identical'] else 'NO'} |"
         )
     return "\n".join(lines)

@@ -139,11 +139,17 @@ def test_invalid_rendered_depth_is_zeroed_and_counted_by_the_pipeline() -> None:
 
         renders = 0
 
-        def render(self, *args, **kwargs):
-            observation = super().render(*args, **kwargs)
+        @staticmethod
+        def broken(observation):
             observation.depth[0, 0, :3] = (np.nan, np.inf, -2.0)
             BrokenDepth.renders += 1
             return observation
+
+        def render(self, *args, **kwargs):
+            return self.broken(super().render(*args, **kwargs))
+
+        def render_many(self, *args, **kwargs):
+            return [self.broken(o) for o in super().render_many(*args, **kwargs)]
 
     sim = BrokenDepth(scenes={"train": 1, "val": 1})
     scene_id = sim.scene_ids("train")[0]

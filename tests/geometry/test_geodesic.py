@@ -102,6 +102,19 @@ def test_matches_naive_dijkstra_on_random_maps(seed: int) -> None:
         np.testing.assert_allclose(many[k].numpy(), expected, rtol=1e-6)
 
 
+@pytest.mark.parametrize("limit", [0.0, 0.9, 2.5])
+def test_a_limited_search_keeps_the_nearer_distances_and_drops_the_rest(limit: float) -> None:
+    rng = np.random.default_rng(11)
+    free = rng.random((24, 24)) > 0.3
+    source = tuple(np.argwhere(free)[5])
+    expected = naive_dijkstra(free, source, 0.2)
+    limited = geodesic_distance(free, np.array(source), 0.2, limit_m=limit).numpy()
+    near = expected <= limit
+    assert near.any() and (np.isfinite(expected) & ~near).any()
+    np.testing.assert_allclose(limited[near], expected[near], rtol=1e-6)
+    assert np.isinf(limited[~near]).all()
+
+
 def test_batched_maps_with_one_source_each() -> None:
     rng = np.random.default_rng(7)
     maps = rng.random((3, 16, 16)) > 0.25

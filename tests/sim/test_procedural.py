@@ -76,16 +76,110 @@ def test_renderer_depth_of_a_wall_by_hand() -> None:
     pytest.skip("no clear line of sight to the wall in this scene")
 
 
-def test_tiled_rendering_equals_the_reference() -> None:
-    scene = generate_scene(4)
+def _free_poses(scene, count: int) -> list[Pose]:
     free = np.argwhere(scene.world_grid(0.1))
-    xy = (free[len(free) // 3] + 0.5) * 0.1
-    pose = Pose(float(xy[0]), float(xy[1]), 0.7)
-    reference = Renderer(scene, RigSpec(size=96), tile=None).render(pose, timestep=2)
-    tiled = Renderer(scene, RigSpec(size=96), tile=24).render(pose, timestep=2)
+    return [Pose(*((free[(k * len(free)) // count + 3] + 0.5) * 0.1).tolist(), 0.7 + 1.3 * k) for k in range(count)]
+
+
+@pytest.mark.parametrize(("size", "tile"), [(96, 24), (40, 14), (24, 12)])  # (40, 14): tiles overhang the image
+def test_tiled_rendering_equals_the_reference(size: int, tile: int) -> None:
+    scene = generate_scene(1)  # 4 static cylinders and 8 pedestrian ones
+    pose = _free_poses(scene, 3)[1]
+    reference = Renderer(scene, RigSpec(size=size), tile=None).render(pose, timestep=2)
+    tiled = Renderer(scene, RigSpec(size=size), tile=tile).render(pose, timestep=2)
     assert np.array_equal(reference.rgb, tiled.rgb)
     assert np.array_equal(reference.depth, tiled.depth)
     assert np.array_equal(reference.instance, tiled.instance)
+
+
+@pytest.mark.parametrize("tile", [14, None])
+def test_render_many_gives_the_images_of_one_render_per_shot(tile: int | None) -> None:
+    scene = generate_scene(1)
+    renderer = Renderer(scene, RigSpec(size=24), tile=tile)
+    shots = [(pose, k % 3) for k, pose in enumerate(_free_poses(scene, 5))]  # pedestrians move between timesteps
+    together = renderer.render_many(shots)
+    assert len(together) == len(shots)
+    for (pose, timestep), observation in zip(shots, together, strict=True):
+        alone = renderer.render(pose, timestep)
+        for name in ("rgb", "depth", "instance"):
+            assert np.array_equal(getattr(observation, name), getattr(alone, name)), name
+
+
+def _naive_ray(scene, timestep: int, origin: np.ndarray, direction: np.ndarray):
+    """One ray in float64 against every primitive, one at a time -> (t, instance, base colour, normal, pattern)."""
+    from beacon.sim.procedural.layout import WALL_HEIGHT
+    from beacon.sim.procedural.renderer import CEILING_INSTANCE, FLOOR_INSTANCE
+
+    s = scene.static
+    best = (np.inf, -1, np.zeros(3), np.zeros(3), 0)
+    for k in range(len(s.box_min)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t0, t1 = (s.box_min[k] - origin) / direction, (s.box_max[k] - origin) / direction
+        entry, leave = np.minimum(t0, t1), np.maximum(t0, t1)
+        t_in, axis = entry.max(), int(entry.argmax())
+        if leave.min() >= t_in > 1e-4 and t_in < best[0]:
+            normal = np.zeros(3)
+            normal[axis] = -np.sign(direction[axis])
+            best = (t_in, s.box_instance[k], s.box_colour[k], normal, s.box_pattern[k])
+    centre, radius, z, colour, instance = scene.pedestrian_primitives(timestep)
+    cylinders = zip(
+        np.concatenate([s.cyl_center, centre]),
+        np.concatenate([s.cyl_radius, radius]),
+        np.concatenate([s.cyl_z, z]),
+        np.concatenate([s.cyl_colour, colour]),
+        np.concatenate([s.cyl_instance, instance]),
+        np.concatenate([s.cyl_pattern, np.zeros(len(radius), dtype=int)]),
+        strict=True,
+    )
+    for c, r, (bottom, top), rgb, inst, pattern in cylinders:
+        offset, d = origin[:2] - c, direction[:2]
+        a, b, cc = d @ d, 2 * d @ offset, offset @ offset - r * r
+        if b * b - 4 * a * cc >= 0:
+            t = (-b - np.sqrt(b * b - 4 * a * cc)) / (2 * a)
+            if t > 1e-4 and bottom <= origin[2] + t * direction[2] <= top and t < best[0]:
+                normal = np.append(origin[:2] + t * d - c, 0.0)
+                best = (t, inst, rgb, normal / np.linalg.norm(normal), pattern)
+        t = (top - origin[2]) / direction[2]
+        if t > 1e-4 and np.sum((origin[:2] + t * direction[:2] - c) ** 2) <= r * r and t < best[0]:
+            best = (t, inst, rgb, np.array([0.0, 0.0, 1.0]), pattern)
+    for height, inst, up in ((0.0, FLOOR_INSTANCE, 1.0), (WALL_HEIGHT, CEILING_INSTANCE, -1.0)):
+        t = (height - origin[2]) / direction[2]
+        if t > 1e-4 and t < best[0]:
+            point = origin + t * direction
+            room = int(scene.room_at(point[None, :2])[0])
+            floor = scene.floor_colours[room] if room >= 0 else np.full(3, 0.4)
+            rgb = floor if inst == FLOOR_INSTANCE else np.array([0.92, 0.92, 0.9])
+            best = (t, inst, rgb, np.array([0.0, 0.0, up]), 3 if inst == FLOOR_INSTANCE else 0)
+    return best
+
+
+def test_renderer_agrees_with_a_naive_ray_caster_on_sampled_pixels() -> None:
+    import torch
+
+    from beacon.geometry import pixel_rays, rig
+    from beacon.sim.procedural.renderer import AMBIENT, LIGHT, _texture
+
+    scene, size, timestep = generate_scene(1), 48, 1
+    pose = _free_poses(scene, 3)[0]
+    observation = Renderer(scene, RigSpec(size=size)).render(pose, timestep)
+    intrinsics, cam_to_agent = rig(4, 90.0, 1.25, (size, size))
+    rays = pixel_rays(size, size, intrinsics).double().numpy()
+    yaw = np.array([[np.cos(pose.yaw), -np.sin(pose.yaw), 0], [np.sin(pose.yaw), np.cos(pose.yaw), 0], [0, 0, 1]])
+    origin = np.array([pose.x, pose.y, 1.25])
+    pixels = np.random.default_rng(0).integers(0, [4, size, size], size=(80, 3))
+    kinds = set()
+    for v, row, column in pixels:
+        direction = yaw @ cam_to_agent[v, :3, :3].double().numpy() @ rays[v, row, column]
+        t, instance, base, normal, pattern = _naive_ray(scene, timestep, origin, direction)
+        kinds.add(scene.instance_classes.get(int(instance), int(instance)))
+        assert observation.instance[v, row, column] == instance
+        assert observation.depth[v, row, column] == pytest.approx(t, abs=1e-4)
+        point = torch.tensor(origin + t * direction, dtype=torch.float32)[None]
+        texture = float(_texture(torch.tensor([int(pattern)]), point)[0])
+        light = AMBIENT + (1 - AMBIENT) * abs(normal @ LIGHT.double().numpy())
+        expected = np.round(np.clip(np.asarray(base) * light * texture, 0, 1) * 255)
+        assert np.abs(observation.rgb[v, row, column].astype(int) - expected).max() <= 1
+    assert {"wall", "furniture", -2, -3} <= kinds  # walls, furniture, the floor and the ceiling were sampled
 
 
 def test_simulator_protocol_splits_and_episodes() -> None:

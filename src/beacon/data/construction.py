@@ -173,7 +173,7 @@ def region_mask(
     source = snap_to_traversable(traversable, cell, snap_radius_m / grid.cell_m)
     if source is None:
         return None
-    distance = geodesic_distance(traversable, np.array(source), grid.cell_m).numpy()
+    distance = geodesic_distance(traversable, np.array(source), grid.cell_m, limit_m=radius_m + 1e-3).numpy()
     return distance <= radius_m + 1e-6
 
 
@@ -216,22 +216,20 @@ def construct_observation(
     start, scene_id, timestep = first.start, first.scene_id, first.timestep
     invalid_depth = 0
 
-    def render(pose: Pose, step: int, size: int | None) -> Observation:
+    def sanitised(observation: Observation) -> Observation:
         nonlocal invalid_depth
-        observation = sim.render(scene_id, pose, step, size)
         observation.depth, count = sanitise_depth(observation.depth)
         invalid_depth += count
         return observation
 
-    observation = render(start, timestep, image_size)
+    observation = sanitised(sim.render(scene_id, start, timestep, image_size))
     oracle = sim.traversable_map(scene_id, start, config.grid)
     if config.region_source == "oracle":
         supervision = oracle
     else:
-        window = [(observation, start)]
-        for episode in kept:
-            for pose, step in episode.window:
-                window.append((render(pose, step, config.window_image_size), pose))
+        shots = [(pose, step) for episode in kept for pose, step in episode.window]
+        rendered = sim.render_many(scene_id, shots, config.window_image_size) if shots else []
+        window = [(observation, start)] + [(sanitised(o), pose) for o, (pose, _) in zip(rendered, shots, strict=True)]
         supervision = traversability_estimate(window, start, config)
 
     records, masks = [], []

@@ -63,13 +63,17 @@ def _graph(traversable: np.ndarray, cell_m: float) -> csr_matrix:
 
 
 def geodesic_distance(
-    traversable: torch.Tensor | np.ndarray, source_ij: torch.Tensor | np.ndarray, cell_m: float
+    traversable: torch.Tensor | np.ndarray,
+    source_ij: torch.Tensor | np.ndarray,
+    cell_m: float,
+    limit_m: float = math.inf,
 ) -> torch.Tensor:
     """Geodesic distance in metres from source cells.
 
     traversable (G, G) bool with source_ij (2,) -> (G, G); with source_ij (K, 2) -> (K, G, G) on one map;
     traversable (K, G, G) with source_ij (K, 2) -> (K, G, G), one source per map.
-    inf where unreachable or non-traversable; a non-traversable source gives inf everywhere.
+    inf where unreachable or non-traversable; a non-traversable source gives inf everywhere. With ``limit_m`` the
+    search stops there: cells further than that are inf too, the nearer ones unchanged.
     """
     maps = _as_numpy_bool(traversable)
     sources = np.asarray(source_ij.detach().cpu() if isinstance(source_ij, torch.Tensor) else source_ij)
@@ -77,18 +81,18 @@ def geodesic_distance(
     single = sources.ndim == 1
     sources = sources.reshape(-1, 2)
     if maps.ndim == 2:
-        out = _distances_on_map(maps, sources, cell_m)
+        out = _distances_on_map(maps, sources, cell_m, limit_m)
     elif maps.ndim == 3:
         if maps.shape[0] != sources.shape[0]:
             raise ValueError(f"{maps.shape[0]} maps need as many sources, got {sources.shape[0]}")
-        out = np.stack([_distances_on_map(m, s[None], cell_m)[0] for m, s in zip(maps, sources, strict=True)])
+        out = np.stack([_distances_on_map(m, s[None], cell_m, limit_m)[0] for m, s in zip(maps, sources, strict=True)])
     else:
         raise ValueError(f"traversable must be (G, G) or (K, G, G), got {maps.shape}")
     result = torch.from_numpy(out.astype(np.float32))
     return result[0] if single and maps.ndim == 2 else result
 
 
-def _distances_on_map(traversable: np.ndarray, sources: np.ndarray, cell_m: float) -> np.ndarray:
+def _distances_on_map(traversable: np.ndarray, sources: np.ndarray, cell_m: float, limit_m: float) -> np.ndarray:
     """(H, W) bool, (K, 2) long -> (K, H, W) float64 distances."""
     height, width = traversable.shape
     inside = (sources[:, 0] >= 0) & (sources[:, 0] < height) & (sources[:, 1] >= 0) & (sources[:, 1] < width)
@@ -98,7 +102,7 @@ def _distances_on_map(traversable: np.ndarray, sources: np.ndarray, cell_m: floa
     usable = traversable[sources[:, 0], sources[:, 1]]
     if usable.any():
         flat_sources = sources[usable, 0] * width + sources[usable, 1]
-        distances = dijkstra(_graph(traversable, cell_m), directed=False, indices=flat_sources)
+        distances = dijkstra(_graph(traversable, cell_m), directed=False, indices=flat_sources, limit=limit_m)
         out[usable] = distances.reshape(-1, height, width)
     out[:, ~traversable] = np.inf
     return out

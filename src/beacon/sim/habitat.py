@@ -206,6 +206,12 @@ class HabitatSimulator:
             cam_to_agent=cam_to_agent.numpy(),
         )
 
+    def render_many(
+        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None
+    ) -> list[Observation]:
+        """``render`` for each (pose, timestep) of ``shots``, one after another (one agent state at a time)."""
+        return [self.render(scene_id, pose, timestep, size) for pose, timestep in shots]
+
     def traversable_map(self, scene_id: str, pose: Pose, grid: BEVGrid) -> np.ndarray:
         """(G, G) bool: ``pathfinder.is_navigable`` at each cell centre, on the floor under the agent (a cell is
         traversable when the navmesh is there within ``max_y_delta_m`` of that floor height)."""

@@ -82,6 +82,12 @@ class Simulator(Protocol):
         """The 4-view RGB-D rig at ``pose`` and ``timestep``; ``size`` overrides the image side in pixels."""
         ...
 
+    def render_many(
+        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None
+    ) -> list[Observation]:
+        """``render`` for each (pose, timestep) of ``shots``, in order; a simulator may render them together."""
+        ...
+
     def traversable_map(self, scene_id: str, pose: Pose, grid: BEVGrid) -> np.ndarray:
         """(G, G) bool oracle map of static structure in the agent frame of ``pose`` (people excluded)."""
         ...

@@ -110,6 +110,7 @@ class InstructionGenerator:
         self.scene, self.position, self.yaw, self.rng, self.snap = scene, position, yaw, rng, snap
         self.objects = local_objects
         self._absent: list[str] | None = None
+        self._targets: dict[tuple[str, int, int | None], np.ndarray | None] = {}  # landmark_target's answers
         self.forward = np.array([np.cos(yaw), np.sin(yaw)])
         self.left = np.array([-np.sin(yaw), np.cos(yaw)])
 
@@ -169,6 +170,14 @@ class InstructionGenerator:
 
     # ---- landmark ------------------------------------------------------------------------------------------
     def landmark_target(self, relation: str, obj: SceneObject, other: SceneObject | None = None) -> np.ndarray | None:
+        """The snapped target of ``relation`` to ``obj`` (and ``other`` for "between"), or None; remembered, as the
+        candidates of one start ask about the same objects again and again."""
+        key = (relation, obj.index, None if other is None else other.index)
+        if key not in self._targets:
+            self._targets[key] = self._landmark_target(relation, obj, other)
+        return self._targets[key]
+
+    def _landmark_target(self, relation: str, obj: SceneObject, other: SceneObject | None) -> np.ndarray | None:
         to_object = obj.center - self.position
         distance = float(np.linalg.norm(to_object))
         if distance < 0.5:

@@ -7,10 +7,12 @@ per-object procedural texture (stripes or checks in world coordinates), so appea
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from beacon.geometry import pixel_rays, rig
 from beacon.sim.procedural.layout import WALL_HEIGHT
@@ -34,46 +36,66 @@ class RigSpec:
     size: int = 112
 
 
-def _box_hits(origin: torch.Tensor, direction: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor):
-    """Slab test. origin (3,), direction (R, 3), boxes (N, 3) -> t (R,), box index (R,), hit axis (R,)."""
+def _box_hits(origin: torch.Tensor, direction: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor, valid: torch.Tensor):
+    """Slab test of each tile's rays against that tile's boxes. origin (T, 3), direction (T, R, 3), boxes lo / hi
+    (T, N, 3) of which valid (T, N) are real -> t (T, R), box index into N (T, R), axis of the entry face (T, R).
+
+    Worked per axis on (T, N, R) planes: elementwise, and the reductions over the boxes run along a dimension that
+    is not the innermost, which torch vectorises."""
+    shape = direction.shape[:2]
+    if lo.shape[1] == 0:
+        return torch.full(shape, NO_HIT), torch.zeros(shape, dtype=torch.long), torch.zeros(shape, dtype=torch.long)
     inverse = 1.0 / torch.where(direction.abs() < 1e-12, torch.full_like(direction, 1e-12), direction)
-    t0 = (lo[None] - origin) * inverse[:, None]  # (R, N, 3)
-    t1 = (hi[None] - origin) * inverse[:, None]
-    near_axes = torch.minimum(t0, t1)
-    near, axis = near_axes.max(dim=2)  # entry t and the axis of the entry face
-    far = torch.maximum(t0, t1).min(dim=2).values
-    valid = (far >= near) & (near > 1e-4)
-    near = torch.where(valid, near, torch.full_like(near, NO_HIT))
-    t, index = near.min(dim=1) if near.shape[1] else (torch.full(direction.shape[:1], NO_HIT), None)
-    if index is None:
-        return t, torch.zeros_like(t, dtype=torch.long), torch.zeros_like(t, dtype=torch.long)
-    return t, index, axis.gather(1, index[:, None])[:, 0]
+    entries, far = [], None
+    for a in range(3):
+        o = origin[:, a, None, None]
+        t0 = (lo[:, :, a, None] - o) * inverse[:, None, :, a]  # (T, N, R)
+        t1 = (hi[:, :, a, None] - o) * inverse[:, None, :, a]
+        entries.append(torch.minimum(t0, t1))
+        far = torch.maximum(t0, t1) if far is None else torch.minimum(far, torch.maximum(t0, t1))
+    near = torch.maximum(torch.maximum(entries[0], entries[1]), entries[2])
+    hit = (far >= near) & (near > 1e-4) & valid[:, :, None]
+    t, index = torch.where(hit, near, torch.full_like(near, NO_HIT)).min(dim=1)
+    x, y, z = (entry.gather(1, index[:, None])[:, 0] for entry in entries)  # the hit box's entry per axis (T, R)
+    axis = torch.where(z > torch.maximum(x, y), 2, torch.where(y > x, 1, 0))  # the first axis of the latest entry
+    return t, index, axis
 
 
 def _cylinder_hits(
-    origin: torch.Tensor, direction: torch.Tensor, centre: torch.Tensor, radius: torch.Tensor, z: torch.Tensor
+    origin: torch.Tensor,
+    direction: torch.Tensor,
+    centre: torch.Tensor,
+    radius: torch.Tensor,
+    z: torch.Tensor,
+    valid: torch.Tensor,
 ):
-    """Vertical cylinders with top caps. -> t (R,), index (R,), is_cap (R,) bool."""
-    rays = direction.shape[0]
-    if centre.shape[0] == 0:
-        return torch.full((rays,), NO_HIT), torch.zeros(rays, dtype=torch.long), torch.zeros(rays, dtype=torch.bool)
-    offset = origin[:2] - centre  # (M, 2)
-    a = (direction[:, :2] ** 2).sum(dim=1, keepdim=True)  # (R, 1)
-    b = 2.0 * direction[:, :2] @ offset.T  # (R, M)
-    c = (offset**2).sum(dim=1)[None] - radius[None] ** 2
+    """Vertical cylinders with top caps, per tile. origin (T, 3), direction (T, R, 3), centre (T, M, 2), radius
+    (T, M), z (T, M, 2) (bottom, top), valid (T, M) -> t (T, R), cylinder index into M (T, R), is_cap (T, R) bool.
+    Worked on (T, M, R) planes, as ``_box_hits``; written out, not as a matrix product, whose rounding depends on
+    the operands' shapes (the images must not depend on the tiling)."""
+    shape = direction.shape[:2]
+    if centre.shape[1] == 0:
+        return torch.full(shape, NO_HIT), torch.zeros(shape, dtype=torch.long), torch.zeros(shape, dtype=torch.bool)
+    dx, dy, dz = (d[:, None, :] for d in direction.unbind(dim=2))  # (T, 1, R)
+    cx, cy = (c[..., None] for c in centre.unbind(dim=2))  # (T, M, 1)
+    bottom, top = (h[..., None] for h in z.unbind(dim=2))
+    radius_sq, real = radius[..., None] ** 2, valid[..., None]
+    x0, y0, z0 = (o[:, None, None] for o in origin.unbind(dim=1))  # (T, 1, 1)
+    ox, oy = x0 - cx, y0 - cy
+    a = dx**2 + dy**2
+    b = 2.0 * (dx * ox + dy * oy)  # (T, M, R)
+    c = (ox**2 + oy**2) - radius_sq
     disc = b * b - 4 * a * c
     root = torch.sqrt(disc.clamp_min(0.0))
     t_side = (-b - root) / (2 * a.clamp_min(1e-12))
-    z_side = origin[2] + t_side * direction[:, 2:3]
-    side_ok = (disc >= 0) & (t_side > 1e-4) & (z_side >= z[None, :, 0]) & (z_side <= z[None, :, 1])
+    z_side = z0 + t_side * dz
+    side_ok = real & (disc >= 0) & (t_side > 1e-4) & (z_side >= bottom) & (z_side <= top)
     t_side = torch.where(side_ok, t_side, torch.full_like(t_side, NO_HIT))
-    dz = torch.where(direction[:, 2:3].abs() < 1e-12, torch.full_like(direction[:, 2:3], 1e-12), direction[:, 2:3])
-    t_cap = (z[None, :, 1] - origin[2]) / dz
-    cap_xy = origin[:2] + t_cap[..., None] * direction[:, None, :2]
-    cap_ok = (t_cap > 1e-4) & (((cap_xy - centre[None]) ** 2).sum(dim=2) <= radius[None] ** 2)
+    t_cap = (top - z0) / torch.where(dz.abs() < 1e-12, torch.full_like(dz, 1e-12), dz)
+    cap_x, cap_y = x0 + t_cap * dx, y0 + t_cap * dy
+    cap_ok = real & (t_cap > 1e-4) & ((cap_x - cx) ** 2 + (cap_y - cy) ** 2 <= radius_sq)
     t_cap = torch.where(cap_ok, t_cap, torch.full_like(t_cap, NO_HIT))
-    t_both = torch.minimum(t_side, t_cap)
-    t, index = t_both.min(dim=1)
+    t, index = torch.minimum(t_side, t_cap).min(dim=1)
     is_cap = t_cap.gather(1, index[:, None])[:, 0] <= t_side.gather(1, index[:, None])[:, 0]
     return t, index, is_cap
 
@@ -95,29 +117,42 @@ def _box_corners(lo: torch.Tensor, hi: torch.Tensor) -> torch.Tensor:
     return torch.where(bits[None], hi[:, None], lo[:, None])
 
 
-def _outside_tile(corners_cam: torch.Tensor, bounds: tuple[float, float, float, float]) -> torch.Tensor:
-    """Conservative frustum culling. corners (N, 8, 3) in the camera frame, tile bounds (x0, x1, y0, y1) as
-    tangents (x/z, y/z) -> (N,) True where every corner is outside one plane of the tile's frustum."""
-    x, y, z = corners_cam.unbind(dim=2)
-    x0, x1, y0, y1 = bounds
+def _outside_tile(corners_cam: torch.Tensor, bounds: torch.Tensor) -> torch.Tensor:
+    """Conservative frustum culling. corners (T, N, 8, 3) in each tile's camera frame, tile bounds (T, 4) as
+    tangents (x0, x1, y0, y1) of x/z and y/z -> (T, N) True where every corner is outside one plane of the tile's
+    frustum."""
+    x, y, z = corners_cam.unbind(dim=3)
+    x0, x1, y0, y1 = (bound[:, None, None] for bound in bounds.unbind(dim=1))
     return (
-        (z <= 1e-4).all(1)
-        | (x - x0 * z < 0).all(1)
-        | (x - x1 * z > 0).all(1)
-        | (y - y0 * z < 0).all(1)
-        | (y - y1 * z > 0).all(1)
+        (z <= 1e-4).all(2)
+        | (x - x0 * z < 0).all(2)
+        | (x - x1 * z > 0).all(2)
+        | (y - y0 * z < 0).all(2)
+        | (y - y1 * z > 0).all(2)
     )
+
+
+def _padded_lists(visible: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per tile, the indices of its visible primitives in ascending order, padded to the longest list.
+    visible (T, N) bool -> indices (T, K), real (T, K) bool."""
+    longest = int(visible.sum(dim=1).max()) if visible.numel() else 0
+    order = torch.sort((~visible).to(torch.uint8), dim=1, stable=True).indices[:, :longest]
+    return order, visible.gather(1, order)
 
 
 class Renderer:
     """Renders a scene's rig views. Converts the scene's primitives to tensors once.
 
-    ``tile`` > 0 splits each view into square tiles of that many pixels and traces each tile against only the
-    primitives inside its frustum (conservative culling: identical images, less work); ``tile=None`` traces
-    every ray against every primitive (the straightforward reference).
+    ``tile`` > 0 splits each view into square tiles of about that many pixels and traces each tile against only
+    the primitives inside its frustum (conservative culling: identical images, less work), every tile of every
+    view in a few vectorised passes; ``tile=None`` traces every ray against every primitive (the straightforward
+    reference). ``render_many`` traces several poses together: the same images as one ``render`` each.
     """
 
-    def __init__(self, scene: Scene, spec: RigSpec = RigSpec(), tile: int | None = 56) -> None:
+    #: Rays traced in one vectorised pass; more are traced in passes of whole tiles (bounded memory).
+    RAYS_PER_PASS = 16384
+
+    def __init__(self, scene: Scene, spec: RigSpec = RigSpec(), tile: int | None = 14) -> None:
         self.scene = scene
         self.spec = spec
         self.tile = tile
@@ -131,126 +166,197 @@ class Renderer:
         self.floor_colours = torch.as_tensor(scene.floor_colours, dtype=torch.float32)
 
     def render(self, pose: Pose, timestep: int = 0, size: int | None = None) -> Observation:
+        """The rig at ``pose`` and ``timestep`` (pedestrians move): rgb (V, S, S, 3) uint8, z-depth (V, S, S) in
+        metres (0 where nothing is hit), instance ids (V, S, S); ``size`` overrides the spec's image side S."""
+        return self.render_many([(pose, timestep)], size)[0]
+
+    def render_many(self, shots: Sequence[tuple[Pose, int]], size: int | None = None) -> list[Observation]:
+        """``render`` for each (pose, timestep) of ``shots``, traced together."""
         side = size or self.spec.size
         views = self.spec.num_views
         intrinsics, cam_to_agent = rig(views, self.spec.hfov_deg, self.spec.height_m, (side, side))
-        c, s = np.cos(pose.yaw), np.sin(pose.yaw)
-        agent_to_world = torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=torch.float32)
         rays_cam = pixel_rays(side, side, intrinsics)  # (V, H, W, 3)
-        rotation = agent_to_world @ cam_to_agent[:, :3, :3]  # (V, 3, 3) camera -> world
-        directions = torch.einsum("vhwc,vdc->vhwd", rays_cam, rotation)
-        origin = torch.tensor([pose.x, pose.y, self.spec.height_m], dtype=torch.float32)
-        cylinders = self._cylinders(timestep)
+        rotations, directions, origins = [], [], []
+        for pose, _ in shots:
+            c, s = np.cos(pose.yaw), np.sin(pose.yaw)
+            agent_to_world = torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=torch.float32)
+            rotation = agent_to_world @ cam_to_agent[:, :3, :3]  # (V, 3, 3) camera -> world
+            rotations.append(rotation)
+            directions.append(torch.einsum("vhwc,vdc->vhwd", rays_cam, rotation))
+            origins.append(torch.tensor([pose.x, pose.y, self.spec.height_m], dtype=torch.float32).expand(views, 3))
+        # One camera per shot and view: rotation (C, 3, 3), rays (C, S, S, 3), origin (C, 3).
+        rotation, direction, origin = torch.cat(rotations), torch.cat(directions), torch.cat(origins)
+        steps = sorted({step for _, step in shots})
+        cylinders = self._cylinders(steps)
+        camera_step = torch.tensor([steps.index(step) for _, step in shots]).repeat_interleave(views)  # (C,)
 
-        if not self.tile or side <= self.tile:  # small images: one pass over every ray and primitive is cheapest
-            every_box, every_cyl = torch.arange(self.box_min.shape[0]), torch.arange(cylinders["centre"].shape[0])
-            d, colour, i = self._trace(origin, directions.reshape(-1, 3), every_box, every_cyl, cylinders)
-            depth, rgb, inst = d.view(views, side, side), colour.view(views, side, side, 3), i.view(views, side, side)
-        else:
-            depth = torch.zeros(views, side, side)
-            rgb = torch.zeros(views, side, side, 3)
-            inst = torch.full((views, side, side), -1, dtype=torch.long)
-            for v in range(views):
-                for r0 in range(0, side, self.tile):
-                    for c0 in range(0, side, self.tile):
-                        r1, c1 = min(r0 + self.tile, side), min(c0 + self.tile, side)
-                        boxes, cyl = self._visible(origin, rotation[v], intrinsics[v], (r0, r1, c0, c1), cylinders)
-                        rays = directions[v, r0:r1, c0:c1].reshape(-1, 3)
-                        d, colour, i = self._trace(origin, rays, boxes, cyl, cylinders)
-                        depth[v, r0:r1, c0:c1] = d.view(r1 - r0, c1 - c0)
-                        rgb[v, r0:r1, c0:c1] = colour.view(r1 - r0, c1 - c0, 3)
-                        inst[v, r0:r1, c0:c1] = i.view(r1 - r0, c1 - c0)
-        return Observation(
-            rgb=(rgb.clamp(0, 1) * 255).round().to(torch.uint8).numpy(),
-            depth=depth.numpy(),
-            intrinsics=intrinsics.numpy(),
-            cam_to_agent=cam_to_agent.numpy(),
-            instance=inst.numpy().astype(np.int32),
-            instance_classes={**self.scene.instance_classes, FLOOR_INSTANCE: "floor", CEILING_INSTANCE: "ceiling"},
-            instance_categories=self.scene.instance_categories,
-        )
+        if self.tile:
+            hits = self._trace_tiles(
+                origin, direction, rotation, intrinsics.repeat(len(shots), 1, 1), cylinders, camera_step
+            )
+        else:  # one tile per shot holding all its rays, traced against every primitive of its timestep
+            shot_origin = origin[::views]
+            every_box = torch.ones(len(shots), self.box_min.shape[0], dtype=torch.bool)
+            own_cyl = cylinders["step"][None] == camera_step[::views, None]
+            hits = self._trace(shot_origin, direction.reshape(len(shots), -1, 3), every_box, own_cyl, cylinders)
+        ray_origin = origin.repeat_interleave(side * side, dim=0)
+        depth, rgb, inst = self._shade(ray_origin, direction.reshape(-1, 3), *(h.reshape(-1) for h in hits), cylinders)
+        depth, inst = depth.view(-1, views, side, side), inst.view(-1, views, side, side).to(torch.int32)
+        rgb = (rgb.view(-1, views, side, side, 3).clamp(0, 1) * 255).round().to(torch.uint8)
+        classes = {**self.scene.instance_classes, FLOOR_INSTANCE: "floor", CEILING_INSTANCE: "ceiling"}
+        return [
+            Observation(
+                rgb=rgb[k].numpy(),
+                depth=depth[k].numpy(),
+                intrinsics=intrinsics.numpy(),
+                cam_to_agent=cam_to_agent.numpy(),
+                instance=inst[k].numpy(),
+                instance_classes=dict(classes),
+                instance_categories=self.scene.instance_categories,
+            )
+            for k in range(len(shots))
+        ]
 
-    def _cylinders(self, timestep: int) -> dict[str, torch.Tensor]:
+    def _cylinders(self, steps: Sequence[int]) -> dict[str, torch.Tensor]:
+        """The static cylinders and the pedestrians at each timestep of ``steps``, one set after another; "step"
+        (C,) says which of ``steps`` each belongs to."""
         s = self.scene.static
-        p_centre, p_radius, p_z, p_colour, p_instance = self.scene.pedestrian_primitives(timestep)
-        centre = torch.as_tensor(np.concatenate([s.cyl_center, p_centre]), dtype=torch.float32)
-        radius = torch.as_tensor(np.concatenate([s.cyl_radius, p_radius]), dtype=torch.float32)
-        z = torch.as_tensor(np.concatenate([s.cyl_z, p_z]), dtype=torch.float32)
-        lo = torch.cat([centre - radius[:, None], z[:, :1]], dim=1)
-        hi = torch.cat([centre + radius[:, None], z[:, 1:]], dim=1)
-        return {
-            "centre": centre,
-            "radius": radius,
-            "z": z,
-            "corners": _box_corners(lo, hi),
-            "colour": torch.as_tensor(np.concatenate([s.cyl_colour, p_colour]), dtype=torch.float32),
-            "pattern": torch.as_tensor(np.concatenate([s.cyl_pattern, np.zeros(len(p_radius), dtype=np.int64)])),
-            "instance": torch.as_tensor(np.concatenate([s.cyl_instance, p_instance])),
+        parts: dict[str, list[np.ndarray]] = {
+            k: [] for k in ("centre", "radius", "z", "colour", "pattern", "instance", "step")
         }
+        for k, step in enumerate(steps):
+            p_centre, p_radius, p_z, p_colour, p_instance = self.scene.pedestrian_primitives(step)
+            parts["centre"] += [s.cyl_center, p_centre]
+            parts["radius"] += [s.cyl_radius, p_radius]
+            parts["z"] += [s.cyl_z, p_z]
+            parts["colour"] += [s.cyl_colour, p_colour]
+            parts["pattern"] += [s.cyl_pattern, np.zeros(len(p_radius), dtype=np.int64)]
+            parts["instance"] += [s.cyl_instance, p_instance]
+            parts["step"].append(np.full(len(s.cyl_radius) + len(p_radius), k))
+        out = {k: torch.as_tensor(np.concatenate(v)) for k, v in parts.items()}
+        for k in ("centre", "radius", "z", "colour"):
+            out[k] = out[k].float()
+        lo = torch.cat([out["centre"] - out["radius"][:, None], out["z"][:, :1]], dim=1)
+        hi = torch.cat([out["centre"] + out["radius"][:, None], out["z"][:, 1:]], dim=1)
+        out["corners"] = _box_corners(lo, hi)
+        return out
 
-    def _visible(self, origin, rotation, intrinsics, pixels, cylinders):
-        """Indices of boxes and cylinders that may appear in a tile of one view."""
-        r0, r1, c0, c1 = pixels
-        fx, fy, cx, cy = intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2], intrinsics[1, 2]
-        bounds = (float((c0 - cx) / fx), float((c1 - cx) / fx), float((r0 - cy) / fy), float((r1 - cy) / fy))
-        boxes = ~_outside_tile((self.box_corners - origin) @ rotation, bounds)
-        cyl = ~_outside_tile((cylinders["corners"] - origin) @ rotation, bounds)
-        return torch.nonzero(boxes).flatten(), torch.nonzero(cyl).flatten()
+    def _trace_tiles(
+        self, origin, directions, rotation, intrinsics, cylinders, camera_step
+    ) -> tuple[torch.Tensor, ...]:
+        """Cut each camera's image (C, S, S, 3) into tiles, cull each tile's primitives, trace the tiles in batched
+        passes. origin (C, 3), rotation and intrinsics (C, 3, 3), camera_step (C,) the timestep set of each camera's
+        cylinders. -> the hit record of ``_trace``, each (C, S, S)."""
+        cameras, side = directions.shape[0], directions.shape[1]
+        count = max(1, round(side / self.tile))  # tiles per image row and column
+        tile = -(-side // count)
+        padded = count * tile  # the last tiles overhang a ragged image by less than `count` pixels
+        if padded != side:  # overhanging rays repeat the edge pixels' rays and are dropped after tracing
+            directions = F.pad(directions.permute(0, 3, 1, 2), (0, padded - side, 0, padded - side), mode="replicate")
+            directions = directions.permute(0, 2, 3, 1)
+        rays = directions.reshape(cameras, count, tile, count, tile, 3).permute(0, 1, 3, 2, 4, 5)
+        rays = rays.reshape(cameras * count * count, tile * tile, 3)  # (T, R, 3), tile = (camera, row, column)
+        tile_camera = torch.arange(cameras).repeat_interleave(count * count)
 
-    def _trace(self, origin, direction, boxes, cyl_subset, cylinders):
-        """Trace rays (R, 3) against the given box and cylinder subsets, the floor and the ceiling.
-        -> z-depth (R,) (0 where nothing is hit), linear RGB (R, 3), instance id (R,)."""
-        rays = direction.shape[0]
-        t_box, box_hit, box_axis = _box_hits(origin, direction, self.box_min[boxes], self.box_max[boxes])
-        box_index = boxes[box_hit] if len(boxes) else box_hit
+        edges = torch.minimum(torch.arange(count + 1, dtype=torch.float32) * tile, torch.tensor(float(side)))
+        tan_x = (edges[None] - intrinsics[:, 0, 2, None]) / intrinsics[:, 0, 0, None]  # (C, count + 1): x/z
+        tan_y = (edges[None] - intrinsics[:, 1, 2, None]) / intrinsics[:, 1, 1, None]
+        row, column = (i.flatten() for i in torch.meshgrid(torch.arange(count), torch.arange(count), indexing="ij"))
+        bounds = torch.stack([tan_x[:, column], tan_x[:, column + 1], tan_y[:, row], tan_y[:, row + 1]], dim=2)
+
+        def visible(corners: torch.Tensor) -> torch.Tensor:  # corners (N, 8, 3) -> (T, N)
+            in_camera = (corners[None] - origin[:, None, None]) @ rotation[:, None]  # (C, N, 8, 3)
+            return ~_outside_tile(in_camera[tile_camera], bounds.reshape(-1, 4))
+
+        box_visible = visible(self.box_corners)
+        cyl_visible = visible(cylinders["corners"]) & (cylinders["step"][None] == camera_step[tile_camera, None])
+        tile_origin = origin[tile_camera]
+        per_pass = max(1, self.RAYS_PER_PASS // (tile * tile))
+        passes = [
+            self._trace(
+                tile_origin[i : i + per_pass],
+                rays[i : i + per_pass],
+                box_visible[i : i + per_pass],
+                cyl_visible[i : i + per_pass],
+                cylinders,
+            )
+            for i in range(0, rays.shape[0], per_pass)
+        ]
+        hits = []
+        for part in zip(*passes, strict=True):
+            whole = torch.cat(part).reshape(cameras, count, count, tile, tile).permute(0, 1, 3, 2, 4)
+            hits.append(whole.reshape(cameras, padded, padded)[:, :side, :side])
+        return tuple(hits)
+
+    def _trace(self, origin, rays, box_visible, cyl_visible, cylinders) -> tuple[torch.Tensor, ...]:
+        """Trace each tile's rays (T, R, 3) from its origin (T, 3) against its visible boxes (T, N) and cylinders
+        (T, M), the floor and the ceiling. -> t (T, R) (inf where nothing is hit), kind (T, R) (0 box, 1 cylinder,
+        2 floor, 3 ceiling), the hit box's index and entry axis, the hit cylinder's index and whether its cap was
+        hit, each (T, R)."""
+        boxes, box_real = _padded_lists(box_visible)
+        t_box, box_hit, box_axis = _box_hits(origin, rays, self.box_min[boxes], self.box_max[boxes], box_real)
+        cyls, cyl_real = _padded_lists(cyl_visible)
         t_cyl, cyl_hit, cyl_cap = _cylinder_hits(
-            origin,
-            direction,
-            cylinders["centre"][cyl_subset],
-            cylinders["radius"][cyl_subset],
-            cylinders["z"][cyl_subset],
+            origin, rays, cylinders["centre"][cyls], cylinders["radius"][cyls], cylinders["z"][cyls], cyl_real
         )
-        cyl_index = cyl_subset[cyl_hit] if len(cyl_subset) else cyl_hit
-        dz = direction[:, 2]
+        box_index = boxes.gather(1, box_hit) if boxes.shape[1] else box_hit
+        cyl_index = cyls.gather(1, cyl_hit) if cyls.shape[1] else cyl_hit
+        dz = rays[..., 2]
         safe_dz = torch.where(dz.abs() < 1e-12, torch.full_like(dz, 1e-12), dz)
-        t_floor = torch.where(dz < 0, -origin[2] / safe_dz, torch.full_like(dz, NO_HIT))
-        t_ceiling = torch.where(dz > 0, (WALL_HEIGHT - origin[2]) / safe_dz, torch.full_like(dz, NO_HIT))
-        t, kind = torch.stack([t_box, t_cyl, t_floor, t_ceiling], dim=1).min(dim=1)
+        height = origin[:, 2, None]
+        t_floor = torch.where(dz < 0, -height / safe_dz, torch.full_like(dz, NO_HIT))
+        t_ceiling = torch.where(dz > 0, (WALL_HEIGHT - height) / safe_dz, torch.full_like(dz, NO_HIT))
+        t, kind = torch.stack([t_box, t_cyl, t_floor, t_ceiling]).min(dim=0)
+        return t, kind, box_index, box_axis, cyl_index, cyl_cap
+
+    def _shade(self, origin, direction, t, kind, box_index, box_axis, cyl_index, cyl_cap, cylinders):
+        """Shade traced rays: origin and direction (R, 3) and the hit record of ``_trace``, each (R,).
+        -> z-depth (R,) (0 where nothing is hit), linear RGB (R, 3), instance id (R,) (−1 where nothing is hit)."""
         point = origin + t[:, None].clamp(max=1e3) * direction
-
-        normal = torch.zeros(rays, 3)
-        base = torch.zeros(rays, 3)
-        pattern = torch.zeros(rays, dtype=torch.long)
-        inst = torch.full((rays,), -1, dtype=torch.long)
-        if len(boxes):
-            is_box = kind == 0
-            axis_normal = torch.nn.functional.one_hot(box_axis, 3).float() * -torch.sign(direction)
-            normal = torch.where(is_box[:, None], axis_normal, normal)
-            base = torch.where(is_box[:, None], self.box_colour[box_index], base)
-            pattern = torch.where(is_box, self.box_pattern[box_index], pattern)
-            inst = torch.where(is_box, self.box_instance[box_index], inst)
-        if len(cyl_subset):
-            is_cyl = kind == 1
-            radial = torch.nn.functional.pad(point[:, :2] - cylinders["centre"][cyl_index], (0, 1))
-            radial = radial / radial.norm(dim=1, keepdim=True).clamp_min(1e-6)
-            cyl_normal = torch.where(cyl_cap[:, None], torch.tensor([0.0, 0.0, 1.0]), radial)
-            normal = torch.where(is_cyl[:, None], cyl_normal, normal)
-            base = torch.where(is_cyl[:, None], cylinders["colour"][cyl_index], base)
-            pattern = torch.where(is_cyl, cylinders["pattern"][cyl_index], pattern)
-            inst = torch.where(is_cyl, cylinders["instance"][cyl_index], inst)
-        is_floor, is_ceiling = kind == 2, kind == 3
         room = torch.as_tensor(self.scene.room_at(point[:, :2].numpy()))
-        floor_colour = torch.where((room >= 0)[:, None], self.floor_colours[room.clamp_min(0)], torch.tensor(0.4))
-        normal = torch.where(is_floor[:, None], torch.tensor([0.0, 0.0, 1.0]), normal)
-        base = torch.where(is_floor[:, None], floor_colour, base)
-        pattern = torch.where(is_floor, torch.full_like(pattern, 3), pattern)
-        inst = torch.where(is_floor, torch.full_like(inst, FLOOR_INSTANCE), inst)
-        normal = torch.where(is_ceiling[:, None], torch.tensor([0.0, 0.0, -1.0]), normal)
-        base = torch.where(is_ceiling[:, None], torch.tensor([0.92, 0.92, 0.9]), base)
-        inst = torch.where(is_ceiling, torch.full_like(inst, CEILING_INSTANCE), inst)
+        # One material per ray, a row of these tables: each box, each cylinder, the floor outside every room, each
+        # room's floor, the ceiling.
+        boxes, cyls, rooms = self.box_min.shape[0], cylinders["centre"].shape[0], self.floor_colours.shape[0]
+        colour = torch.cat(
+            [
+                self.box_colour,
+                cylinders["colour"],
+                torch.full((1, 3), 0.4),
+                self.floor_colours,
+                torch.tensor([[0.92, 0.92, 0.9]]),
+            ]
+        )
+        long = dict(dtype=torch.long)
+        pattern = torch.cat(
+            [self.box_pattern, cylinders["pattern"], torch.full((rooms + 1,), 3, **long), torch.zeros(1, **long)]
+        )
+        instance = torch.cat(
+            [
+                self.box_instance,
+                cylinders["instance"],
+                torch.full((rooms + 1,), FLOOR_INSTANCE, **long),
+                torch.full((1,), CEILING_INSTANCE, **long),
+            ]
+        )
+        floor = boxes + cyls + 1 + room
+        material = torch.where(kind == 0, box_index, torch.where(kind == 1, boxes + cyl_index, floor))
+        material = torch.where(kind == 3, colour.shape[0] - 1, material)
 
-        light = AMBIENT + (1 - AMBIENT) * (normal @ LIGHT).abs()
-        shade = base * (light * _texture(pattern, point))[:, None]
+        # |normal · LIGHT|: a box face's normal is ∓ its axis, floor, ceiling and cylinder caps face up or down,
+        # a cylinder's side faces away from its axis.
+        facing = LIGHT[box_axis] * (direction.gather(1, box_axis[:, None])[:, 0] != 0)
+        cosine = torch.where(kind == 0, facing, LIGHT[2])
+        side = torch.nonzero((kind == 1) & ~cyl_cap)[:, 0]
+        if len(side):
+            radial = torch.nn.functional.pad(point[side, :2] - cylinders["centre"][cyl_index[side]], (0, 1))
+            radial = radial / radial.norm(dim=1, keepdim=True).clamp_min(1e-6)
+            cosine[side] = (radial @ LIGHT).abs()
+        light = AMBIENT + (1 - AMBIENT) * cosine
+        shade = colour[material] * (light * _texture(pattern[material], point))[:, None]
         hit = torch.isfinite(t)
         depth = torch.where(hit, t, torch.zeros_like(t))
-        return depth, torch.where(hit[:, None], shade, torch.zeros_like(shade)), torch.where(hit, inst, -1)
+        return (
+            depth,
+            torch.where(hit[:, None], shade, torch.zeros_like(shade)),
+            torch.where(hit, instance[material], -1),
+        )

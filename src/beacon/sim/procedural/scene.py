@@ -105,9 +105,8 @@ class Scene:
         xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
         s = self.static
         lo, hi = s.box_min[None, :, :2], s.box_max[None, :, :2]
-        outside = np.maximum(np.maximum(lo - xy[:, None], xy[:, None] - hi), 0.0)
-        inside = np.minimum(np.maximum(lo - xy[:, None], xy[:, None] - hi).max(axis=2), 0.0)
-        box_distance = np.linalg.norm(outside, axis=2) + inside  # signed distance per box (N, B)
+        beyond = np.maximum(lo - xy[:, None], xy[:, None] - hi)  # (N, B, 2) per axis, < 0 inside the box's span
+        box_distance = np.linalg.norm(np.maximum(beyond, 0.0), axis=2) + np.minimum(beyond.max(axis=2), 0.0)  # (N, B)
         distance = box_distance.min(axis=1) if box_distance.shape[1] else np.full(len(xy), np.inf)
         if len(s.cyl_radius):
             cyl = np.linalg.norm(xy[:, None] - s.cyl_center[None], axis=2) - s.cyl_radius[None]

@@ -91,6 +91,11 @@ class ProceduralSimulator:
     def render(self, scene_id: str, pose: Pose, timestep: int = 0, size: int | None = None) -> Observation:
         return self._get(scene_id)[1].render(pose, timestep, size)
 
+    def render_many(
+        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None
+    ) -> list[Observation]:
+        return self._get(scene_id)[1].render_many(shots, size)
+
     def traversable_map(self, scene_id: str, pose: Pose, grid: BEVGrid) -> np.ndarray:
         centres = grid.cell_centers().double().numpy().reshape(-1, 2)
         world = pose.agent_to_world(centres)
@@ -231,7 +236,7 @@ class ProceduralSimulator:
                 # Only for the kept ones: every referable object's target costs a snap each.
                 "alternatives": generator.relation_targets(candidate.relation) if swap is not None else None,
             }
-            window = self._window(free, position, candidate.target_xy, timestep)
+            window = self._window(free, position, candidate.target_xy, timestep, from_start)
             chosen.append(
                 Episode(
                     scene_id,
@@ -250,9 +255,15 @@ class ProceduralSimulator:
         angle = float(np.arctan2(offset[1], offset[0]))
         return self.horizontal_ray_distance(scene_id, start, angle, LOCAL_RAY_HEIGHT) >= np.linalg.norm(offset) - 0.3
 
-    def _window(self, free: np.ndarray, start: np.ndarray, target: np.ndarray, timestep: int) -> list[tuple[Pose, int]]:
-        """Two poses on the shortest path: about 1 m before the target and at it, at the next timesteps."""
-        field = geodesic_distance(free, np.array(self._cell(target, free)), WORLD_CELL).numpy()
+    def _window(
+        self, free: np.ndarray, start: np.ndarray, target: np.ndarray, timestep: int, from_start: np.ndarray
+    ) -> list[tuple[Pose, int]]:
+        """Two poses on the shortest path: about 1 m before the target and at it, at the next timesteps.
+        ``from_start`` (A, B) is the geodesic distance from the start's cell: the path's length, so the search
+        from the target stops just past the start (the descent only visits nearer cells)."""
+        length = float(from_start[self._cell(target, free)])
+        target_cell = np.array(self._cell(target, free))
+        field = geodesic_distance(free, target_cell, WORLD_CELL, limit_m=length + 1.0).numpy()
         path = descend(field, self._cell(start, free))
         points = (np.array(path) + 0.5) * WORLD_CELL
         before = points[max(0, len(points) - 1 - int(1.0 / WORLD_CELL))]
