@@ -25,7 +25,7 @@ def test_the_point_head_overfits_a_handful_of_ego_samples(tiny_dataset) -> None:
     module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, optim)
     optimiser = torch.optim.AdamW(module._parameter_groups(), weight_decay=float(optim["weight_decay"]))
     losses = []
-    for _ in range(150):
+    for _ in range(120):
         loss = module.model.loss(module.model(batch).head, batch)
         optimiser.zero_grad()
         loss.backward()

@@ -299,3 +299,18 @@ def test_category_maps_label_each_pixel_with_the_category_of_the_object_it_lands
         observation.instance_classes.get(int(i), "nothing") for i in np.unique(observation.instance[categories == 0])
     }
     assert rest <= {"floor", "wall", "ceiling", "pedestrian", "nothing"}
+
+
+@pytest.mark.parametrize("horizon", [0.3, 1.0])
+def test_a_clearance_within_a_horizon_is_exact_and_one_beyond_stays_beyond(horizon: float) -> None:
+    scene = generate_scene(3)
+    rng = np.random.default_rng(0)
+    centre = rng.uniform(0, [scene.layout.width, scene.layout.depth])
+    points = centre + rng.uniform(-2.5, 2.5, (400, 2))  # a local patch: far footprints are left out
+    everything = scene.static_clearance(points)
+    within = scene.static_clearance(points, horizon=horizon)
+    near = everything <= horizon
+    assert near.any() and (~near).any()
+    np.testing.assert_array_equal(within[near], everything[near])
+    assert (within[~near] > horizon).all()
+    np.testing.assert_array_equal(scene.is_free(points, horizon), everything > horizon)

@@ -99,17 +99,24 @@ class Scene:
             out[inside] = room.index
         return out
 
-    def static_clearance(self, xy: np.ndarray) -> np.ndarray:
+    def static_clearance(self, xy: np.ndarray, horizon: float = np.inf) -> np.ndarray:
         """(N, 2) world xy -> (N,) distance to the nearest static footprint (walls, furniture); ≤ 0 inside one.
-        Points outside the house get −1."""
+        Points outside the house get −1. Footprints further than ``horizon`` from every point are not measured: a
+        distance beyond ``horizon`` may then come out larger than it is (still beyond it), a nearer one is exact."""
         xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
         s = self.static
-        lo, hi = s.box_min[None, :, :2], s.box_max[None, :, :2]
+        low, high = xy.min(axis=0), xy.max(axis=0)  # the points' bounding box
+        gap = np.maximum(np.maximum(s.box_min[:, :2] - high, low - s.box_max[:, :2]), 0.0)
+        near_boxes = np.linalg.norm(gap, axis=1) <= horizon
+        lo, hi = s.box_min[None, near_boxes, :2], s.box_max[None, near_boxes, :2]
         beyond = np.maximum(lo - xy[:, None], xy[:, None] - hi)  # (N, B, 2) per axis, < 0 inside the box's span
         box_distance = np.linalg.norm(np.maximum(beyond, 0.0), axis=2) + np.minimum(beyond.max(axis=2), 0.0)  # (N, B)
         distance = box_distance.min(axis=1) if box_distance.shape[1] else np.full(len(xy), np.inf)
-        if len(s.cyl_radius):
-            cyl = np.linalg.norm(xy[:, None] - s.cyl_center[None], axis=2) - s.cyl_radius[None]
+        gap = np.maximum(np.maximum(s.cyl_center - high, low - s.cyl_center), 0.0)
+        near_cylinders = np.linalg.norm(gap, axis=1) - s.cyl_radius <= horizon
+        if near_cylinders.any():
+            centre, radius = s.cyl_center[near_cylinders], s.cyl_radius[near_cylinders]
+            cyl = np.linalg.norm(xy[:, None] - centre[None], axis=2) - radius[None]
             distance = np.minimum(distance, cyl.min(axis=1))
         width, depth = self.layout.width, self.layout.depth
         in_house = (xy[:, 0] > 0) & (xy[:, 0] < width) & (xy[:, 1] > 0) & (xy[:, 1] < depth)
@@ -117,7 +124,7 @@ class Scene:
 
     def is_free(self, xy: np.ndarray, radius: float = AGENT_RADIUS) -> np.ndarray:
         """(N, 2) -> (N,) bool: an agent of ``radius`` can stand there (static structure only)."""
-        return self.static_clearance(xy) > radius
+        return self.static_clearance(xy, horizon=radius) > radius
 
     def pedestrian_primitives(self, timestep: int) -> tuple[np.ndarray, ...]:
         """Cylinders of every pedestrian at ``timestep``: centre (2P, 2), radius, z range, colour, instance."""
