@@ -44,6 +44,7 @@ bench: setup
 	$(PY) experiments/benchmarks/loader.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/data_build.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/train_step.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/step_levers.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/voxelize.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/predictor.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/scaling.py --write docs/benchmarks.md

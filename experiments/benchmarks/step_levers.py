@@ -1,0 +1,99 @@
+"""Stage-2 step levers that leave the model as it is: channels-last 2-D convolutions and ``torch.compile`` on CPU,
+each against the eager step in the same run (issue 22 asks for both to be reported, winning or not).
+
+``experiment=full`` at batch 16, four instructions of each of four observations (``observation_group=4``), AdamW as
+in training. Each lever gets its own model built from the same seed; the sides alternate for ``--rounds`` rounds of
+``--steps`` optimiser steps after a warm-up, and the table gives each side's median step and its ratio to the
+eager one. ``torch.compile`` wraps the heatmap head (the ConvFuser decoder: three 3×3 convolutions per instruction
+at G = 64, most of the step's time); its first step, which compiles, is timed apart.
+
+    python experiments/benchmarks/step_levers.py
+    python experiments/benchmarks/step_levers.py --write docs/benchmarks.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+from benchmark_report import compose, machine_description, write_section
+from omegaconf import OmegaConf
+from train_step import _batch
+
+from beacon.lit.stages import Stage2Module
+
+LEVERS = ("eager", "channels_last", "compile_head")
+
+
+def build(lever: str, cfg, batch: dict):
+    """A fresh model from seed 0 with ``lever`` applied -> (one optimiser step, seconds its first step took)."""
+    torch.manual_seed(0)
+    grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
+    model = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2)).model.train()
+    if lever == "channels_last":  # the 2-D convolutions' weights (the 3-D ones have no channels-last of rank 4)
+        for conv in (m for m in model.modules() if isinstance(m, torch.nn.Conv2d)):
+            conv.to(memory_format=torch.channels_last)
+    elif lever == "compile_head":
+        model.head = torch.compile(model.head)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
+
+    def step() -> None:
+        optimiser.zero_grad(set_to_none=True)
+        model.loss(model(batch).head, batch).backward()
+        optimiser.step()
+
+    start = time.perf_counter()
+    step()
+    return step, time.perf_counter() - start
+
+
+def run(rounds: int, steps: int) -> dict[str, dict[str, float]]:
+    cfg = compose(["experiment=full"])
+    batch = _batch(cfg, 16, 4)
+    built = {lever: build(lever, cfg, batch) for lever in LEVERS}
+    times: dict[str, list[float]] = {lever: [] for lever in LEVERS}
+    for _ in range(rounds):
+        for lever, (step, _) in built.items():
+            for _ in range(steps):
+                start = time.perf_counter()
+                step()
+                times[lever].append(time.perf_counter() - start)
+    return {lever: {"step_s": statistics.median(times[lever]), "first_s": built[lever][1]} for lever in LEVERS}
+
+
+def markdown(results: dict[str, dict[str, float]], rounds: int, steps: int, note: str) -> str:
+    eager = results["eager"]["step_s"]
+    lines = [
+        "### Stage-2 step levers (`experiments/benchmarks/step_levers.py`)",
+        "",
+        machine_description() + (f" {note}" if note else ""),
+        "",
+        f"`experiment=full`, batch 16 as 4 observations × 4 instructions; median of {rounds} alternating rounds × "
+        f"{steps} optimiser steps per side after its first step. `ratio` = s / step over the eager step's (below 1 is "
+        "faster); `first step` includes `torch.compile`'s compilation.",
+        "",
+        "| lever | s / step | ratio | first step s |",
+        "|---|---:|---:|---:|",
+    ]
+    for lever, r in results.items():
+        lines.append(f"| {lever} | {r['step_s']:.3f} | {r['step_s'] / eager:.2f} | {r['first_s']:.1f} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=3)
+    parser.add_argument("--note", default="", help="said after the machine line (e.g. what else ran)")
+    parser.add_argument("--write", help="markdown file whose step_levers section is replaced")
+    args = parser.parse_args()
+    table = markdown(run(args.rounds, args.steps), args.rounds, args.steps, args.note)
+    print(table)
+    if args.write:
+        write_section(args.write, "step_levers", table)
+
+
+if __name__ == "__main__":
+    main()
