@@ -98,7 +98,7 @@ def test_render_many_gives_the_images_of_one_render_per_shot(tile: int | None) -
     renderer = Renderer(scene, RigSpec(size=24), tile=tile)
     shots = [(pose, k % 3) for k, pose in enumerate(_free_poses(scene, 5))]  # pedestrians move between timesteps
     together = renderer.render_many(shots)
-    assert len(together) == len(shots)
+    assert len(together) == len(shots) and renderer.render_many([]) == []
     for (pose, timestep), observation in zip(shots, together, strict=True):
         alone = renderer.render(pose, timestep)
         for name in ("rgb", "depth", "instance"):

@@ -228,7 +228,7 @@ def construct_observation(
         supervision = oracle
     else:
         shots = [(pose, step) for episode in kept for pose, step in episode.window]
-        rendered = sim.render_many(scene_id, shots, config.window_image_size) if shots else []
+        rendered = sim.render_many(scene_id, shots, config.window_image_size)
         window = [(observation, start)] + [(sanitised(o), pose) for o, (pose, _) in zip(rendered, shots, strict=True)]
         supervision = traversability_estimate(window, start, config)
 

@@ -172,6 +172,8 @@ class Renderer:
 
     def render_many(self, shots: Sequence[tuple[Pose, int]], size: int | None = None) -> list[Observation]:
         """``render`` for each (pose, timestep) of ``shots``, traced together."""
+        if not shots:
+            return []
         side = size or self.spec.size
         views = self.spec.num_views
         intrinsics, cam_to_agent = rig(views, self.spec.hfov_deg, self.spec.height_m, (side, side))
