@@ -261,9 +261,9 @@ class ProceduralSimulator:
         """Two poses on the shortest path: about 1 m before the target and at it, at the next timesteps.
         ``from_start`` (A, B) is the geodesic distance from the start's cell: the path's length, so the search
         from the target stops just past the start (the descent only visits nearer cells)."""
-        length = float(from_start[self._cell(target, free)])
-        target_cell = np.array(self._cell(target, free))
-        field = geodesic_distance(free, target_cell, WORLD_CELL, limit_m=length + 1.0).numpy()
+        target_cell = self._cell(target, free)
+        length = float(from_start[target_cell])
+        field = geodesic_distance(free, np.array(target_cell), WORLD_CELL, limit_m=length + 1.0).numpy()
         path = descend(field, self._cell(start, free))
         points = (np.array(path) + 0.5) * WORLD_CELL
         before = points[max(0, len(points) - 1 - int(1.0 / WORLD_CELL))]
