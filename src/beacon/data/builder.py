@@ -26,7 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from beacon.data.store import MANIFEST, SCHEMA_VERSION, encode_item, sha256_file
 
-GENERATOR_VERSION = "procedural-6"  # bump whenever generated content changes for the same config
+GENERATOR_VERSION = "procedural-7"  # bump whenever generated content changes for the same config
 SPLITS = ("train", "val")
 _SIMULATORS: dict[str, Any] = {}
 
