@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import sys
@@ -230,20 +231,41 @@ def test_a_split_declaring_pickle_is_refused(tmp_path, tiny_dataset) -> None:
         open_split(root, "train")
 
 
-def test_two_builds_of_one_config_share_a_fingerprint_that_any_content_change_breaks(tmp_path) -> None:
-    # One build worker each: with two, the order the workers finish in (and so the stored chunks) is up to the
-    # machine's load (docs/reliability.md), and the fingerprint is of the stored chunks.
+def test_two_builds_of_one_config_share_a_fingerprint_that_any_content_change_breaks(tmp_path, tiny_dataset) -> None:
+    # One worker stores the scenes in order; the default two (tiny_dataset) store them in the order the workers
+    # happen to finish in, so their chunk files differ, not their items.
     first = build_tiny(tmp_path / "first", "data.num_workers=1")
     again = build_tiny(tmp_path / "again", "data.num_workers=1")
-    assert manifest_fingerprint(again) == manifest_fingerprint(first) is not None
+    chunks = {
+        root: [c["sha256"] for c in read_manifest(root)["splits"]["train"]["chunks"]] for root in (first, tiny_dataset)
+    }
+    assert chunks[first] != chunks[tiny_dataset]
+    assert manifest_fingerprint(again) == manifest_fingerprint(first) == manifest_fingerprint(tiny_dataset) is not None
     manifest = json.loads((again / "manifest.json").read_text())
     manifest["splits"]["val"]["build_seconds"] = 12345.0  # the build's timing is not content
     (again / "manifest.json").write_text(json.dumps(manifest))
     assert manifest_fingerprint(again) == manifest_fingerprint(first)
-    manifest["splits"]["val"]["chunks"][0]["sha256"] = "0" * 64
+    manifest["splits"]["val"]["observations"][0]["sha256"] = "0" * 64  # one item's content
     (again / "manifest.json").write_text(json.dumps(manifest))
     assert manifest_fingerprint(again) != manifest_fingerprint(first)
     assert manifest_fingerprint(tmp_path / "nothing") is None
+
+
+def test_a_manifest_without_item_digests_keeps_its_fingerprint_of_the_chunks(tmp_path, tiny_dataset) -> None:
+    # Builds before the item digests: their fingerprint, quoted in runs' provenance, is still the one computed then.
+    manifest = json.loads((tiny_dataset / "manifest.json").read_text())
+    for info in manifest["splits"].values():
+        for observation in info["observations"]:
+            del observation["sha256"]
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    for info in manifest["splits"].values():
+        for field in ("build_seconds", "index_sha256"):
+            info.pop(field, None)
+    then = hashlib.sha256(json.dumps(manifest, sort_keys=True).encode()).hexdigest()[:16]
+    assert manifest_fingerprint(tmp_path) == then
+    manifest["splits"]["train"]["chunks"][0]["sha256"] = "0" * 64
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    assert manifest_fingerprint(tmp_path) != then
 
 
 def test_samples_are_numbered_in_observation_order_whatever_order_the_build_stored_them(tmp_path, tiny_dataset) -> None:

@@ -24,7 +24,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from beacon.data.store import MANIFEST, SCHEMA_VERSION, encode_item, sha256_file
+from beacon.data.store import MANIFEST, SCHEMA_VERSION, encode_item, item_digest, sha256_file
 
 GENERATOR_VERSION = "procedural-7"  # bump whenever generated content changes for the same config
 SPLITS = ("train", "val")
@@ -169,6 +169,7 @@ def _describe(split_dir: Path) -> dict[str, Any]:
             {
                 "observation_id": item["observation_id"],
                 "scene_id": item["scene_id"],
+                "sha256": item_digest(item),
                 "records": len(meta["records"]),
                 "pedestrians_visible": len(meta["pedestrians_xy"]),
                 "summary": [_summary(r) for r in meta["records"]],

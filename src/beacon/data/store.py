@@ -56,15 +56,37 @@ BUILD_ONLY_FIELDS = ("build_seconds", "index_sha256")
 
 def manifest_fingerprint(root: str | Path) -> str | None:
     """16 hex digits naming a built dataset's content (None without a manifest): the hash of its manifest — config,
-    generator version, every chunk's sha256, every record — without :data:`BUILD_ONLY_FIELDS`, so two builds of
-    the same config (the build is deterministic) get the same fingerprint and any change of content another."""
+    generator version, every record — without :data:`BUILD_ONLY_FIELDS`, so two builds of the same config (the
+    build is deterministic) get the same fingerprint and any change of content another. A manifest with a digest
+    of every observation's item (:func:`item_digest`, builds since 2026-12-21) is hashed with its observations in
+    id order and without the chunk files, whose layout is the order the build's workers happened to finish in; an
+    older one with its chunks' sha256, as it was written."""
     if not (Path(root) / MANIFEST).is_file():
         return None
     manifest = read_manifest(root)
     for info in manifest.get("splits", {}).values():
         for field in BUILD_ONLY_FIELDS:
             info.pop(field, None)
+        observations = info.get("observations", [])
+        if observations and all("sha256" in o for o in observations):
+            info.pop("chunks", None)
+            info["observations"] = sorted(observations, key=lambda o: o["observation_id"])
     return hashlib.sha256(json.dumps(manifest, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def item_digest(item: dict[str, Any]) -> str:
+    """sha256 of a stored item as read back: each field's name, then an array's dtype, shape and bytes or another
+    value's repr, in name order — what a sample holds, wherever a build stored it."""
+    digest = hashlib.sha256()
+    for name in sorted(item):
+        value = item[name]
+        digest.update(name.encode())
+        if isinstance(value, np.ndarray):
+            digest.update(f"{value.dtype}{value.shape}".encode())
+            digest.update(np.ascontiguousarray(value).tobytes())
+        else:
+            digest.update(repr(value).encode())
+    return digest.hexdigest()
 
 
 def encode_item(observation_id: str, scene_id: str, constructed, rejected: dict[str, int]) -> dict[str, Any]:
