@@ -247,6 +247,17 @@ def test_full_guess_is_full_referent_rgb_with_the_nav_guess_the_heads_rate_and_i
     assert build_model(compose(["experiment=full_guess"]).model, GRID).head.fusion.guess is not None
 
 
+def test_full_guess_image_foundation_is_full_guess_with_the_shipped_encoder_on_twice_its_stage2_steps() -> None:
+    guess, image = compose(["experiment=full_guess"]), compose(["experiment=full_guess_image_foundation"])
+    names, guess_names = _names(report("experiment=full_guess_image_foundation")), _names(report("experiment=full_guess"))
+    assert {k for k in names if names[k] != guess_names[k]} == {"image_branch"} and names["image_branch"] == "timm"
+    assert image.model.image_branch == compose(["experiment=full_image_foundation"]).model.image_branch
+    assert image.optim.stage2.max_steps == 2 * guess.optim.stage2.max_steps == 2400
+    image.model.image_branch, image.optim.stage2.max_steps = guess.model.image_branch, guess.optim.stage2.max_steps
+    assert image.model == guess.model and image.optim == guess.optim
+    assert image.data == guess.data and image.train_images == guess.train_images and image.trainer == guess.trainer
+
+
 def test_full_image_foundation_is_full_with_the_shipped_frozen_image_encoder_only() -> None:
     from safetensors.torch import load_file
 
