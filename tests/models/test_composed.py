@@ -249,7 +249,10 @@ def test_full_guess_is_full_referent_rgb_with_the_nav_guess_the_heads_rate_and_i
 
 def test_full_guess_image_foundation_is_full_guess_with_the_shipped_encoder_on_twice_its_stage2_steps() -> None:
     guess, image = compose(["experiment=full_guess"]), compose(["experiment=full_guess_image_foundation"])
-    names, guess_names = _names(report("experiment=full_guess_image_foundation")), _names(report("experiment=full_guess"))
+    names, guess_names = (
+        _names(report("experiment=full_guess_image_foundation")),
+        _names(report("experiment=full_guess")),
+    )
     assert {k for k in names if names[k] != guess_names[k]} == {"image_branch"} and names["image_branch"] == "timm"
     assert image.model.image_branch == compose(["experiment=full_image_foundation"]).model.image_branch
     assert image.optim.stage2.max_steps == 2 * guess.optim.stage2.max_steps == 2400
@@ -310,6 +313,29 @@ def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(tiny_tr
     assert model.head.fusion.guess.weight.grad.abs().sum() > 0
     with pytest.raises(CompositionError, match="nav_guess"):
         build_model(compose(["experiment=full_referent", "model.loss.guess_weight=1.0"]).model, GRID)
+
+
+def test_under_bf16_autocast_the_decoder_runs_in_bf16_and_the_cell_distributions_and_losses_in_float32(
+    tiny_train,
+) -> None:
+    """What trainer.precision=bf16-mixed does on a CPU: the convolutions in bf16, the softmaxes over the cells and
+    every loss term in float32 (a bf16 log-distribution over 4096 cells, or a bf16 target, loses the answer)."""
+    torch.manual_seed(0)
+    model = build_model(compose(["experiment=full_guess"]).model, GRID)
+    landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:2]
+    batch = collate([tiny_train[k] for k in [*landmarks, 0, 1]])
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        head = model(batch).head
+        terms = model.loss.terms(head, batch)
+    assert head.logits.dtype == torch.bfloat16  # the decoder did run in bf16
+    assert head.referent.log_p.dtype == head.guess.log_p.dtype == torch.float32
+    assert set(terms) == {"region", "referent", "guess"} and all(t.dtype == torch.float32 for t in terms.values())
+    p, region = torch.sigmoid(head.logits.float()), batch["region_mask"].float()
+    bce = -(10.0 * region * torch.log(p) + (1 - region) * torch.log(1 - p)).mean()  # pos_weight 10
+    torch.testing.assert_close(terms["region"], bce)
+    torch.testing.assert_close(head.referent.log_p.exp().sum(-1), torch.ones(4, head.referent.log_p.shape[1]))
+    sum(terms.values()).backward()
+    assert all(torch.isfinite(q.grad).all() for q in model.parameters() if q.grad is not None)
 
 
 def test_stage2_logs_each_term_of_the_loss_and_trains_on_their_sum(tiny_train) -> None:

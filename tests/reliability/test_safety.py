@@ -85,7 +85,10 @@ def test_a_non_finite_loss_stops_training_naming_the_batch_and_keeps_the_last_go
     trainer = L.Trainer(
         accelerator="cpu", max_steps=10, logger=False, callbacks=[checkpoints], enable_progress_bar=False
     )
-    with pytest.raises(NonFiniteLossError, match=r"global step 2, batch 2 of epoch 0 \(samples \['"):
+    # the message names each term of the loss with its value: here `full`'s one term
+    with pytest.raises(
+        NonFiniteLossError, match=r"loss is nan \(region nan\) at global step 2, batch 2 of epoch 0 \(samples \['"
+    ):
         trainer.fit(module, train_dataloaders=data.train_dataloader())
     last = torch.load(tmp_path / "ckpt" / "last.ckpt", weights_only=True)
     assert last["global_step"] == 2

@@ -35,12 +35,17 @@ class _Stage(L.LightningModule):
         self.grid = BEVGrid(float(grid["extent_m"]), float(grid["cell_m"]))
         self.optim = optim
 
-    def _checked(self, loss: torch.Tensor, batch: dict, batch_index: int) -> torch.Tensor:
-        """The loss, or a NonFiniteLossError naming the step and samples — raised before the backward pass, so no
-        weight is touched and the last checkpoint stays the last good one."""
+    def _checked(
+        self, loss: torch.Tensor, batch: dict, batch_index: int, terms: dict[str, torch.Tensor] | None = None
+    ) -> torch.Tensor:
+        """The loss, or a NonFiniteLossError naming the step, the samples and the value of each of the loss's
+        ``terms`` — raised before the backward pass, so no weight is touched and the last checkpoint stays the last
+        good one."""
         if not torch.isfinite(loss):
+            parts = ", ".join(f"{name} {term.item()}" for name, term in (terms or {}).items())
             raise NonFiniteLossError(
-                f"{type(self).__name__}: loss is {loss.item()} at global step {self.global_step}, batch {batch_index} "
+                f"{type(self).__name__}: loss is {loss.item()}{f' ({parts})' if parts else ''} at global step "
+                f"{self.global_step}, batch {batch_index} "
                 f"of epoch {self.current_epoch} (samples {batch['sample_id']}); the last good checkpoint is kept. "
                 "trainer.detect_anomaly=true finds the operation that produced it."
             )
@@ -99,7 +104,7 @@ class Stage2Module(_Stage):
     def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
         output = self.model(batch)
         terms = self.model.loss.terms(output.head, batch)
-        loss = self._checked(sum(terms.values()), batch, batch_index)
+        loss = self._checked(sum(terms.values()), batch, batch_index, terms)
         size = len(batch["instruction"])
         self.log("stage2/loss", loss, prog_bar=True, batch_size=size)
         if len(terms) > 1:

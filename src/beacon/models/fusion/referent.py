@@ -123,7 +123,8 @@ class ReferentFusion(nn.Module):
         pooled, _ = self.pool(queries, text, text, key_padding_mask=~hidden_mask.bool(), need_weights=False)
         reference = self.reference(pooled)  # (B, R, c)
         keys = self.keys(cells).flatten(2)  # (B, c, S²)
-        log_p = torch.log_softmax(self.match_scale * (reference @ keys), dim=-1)
+        # float32 under autocast too: the distributions over the cells, their positions and their losses
+        log_p = torch.log_softmax(self.match_scale * (reference @ keys).float(), dim=-1)
         return log_p, self.mean_position(log_p.exp())
 
     def mean_position(self, p: torch.Tensor) -> torch.Tensor:
@@ -157,7 +158,7 @@ class ReferentFusion(nn.Module):
             read = nav_normed
             if self.guess_from == "nav_and_tokens":
                 read = torch.cat([nav_normed, token_mean(self.text_norm(hidden), hidden_mask.bool())], dim=-1)
-            guess = Referent(torch.log_softmax(self.guess(read), dim=-1)[:, None], self.centres)
+            guess = Referent(torch.log_softmax(self.guess(read).float(), dim=-1)[:, None], self.centres)
             p_guess = guess.log_p.exp()
             drawn.append(self.referent_channels(p_guess, self.mean_position(p_guess)))
         x = torch.cat([*drawn, self.nav_to_bev(nav)], dim=1)

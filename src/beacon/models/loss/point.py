@@ -24,6 +24,6 @@ class PointLoss(TermsLoss):
         """{"point": the smooth-L1}."""
         if output.kind != "point":
             raise ValueError(f"loss=point needs a point head, got a {output.kind} head; use loss=region_bce")
-        target = batch["target_xy"].to(output.xy.dtype)
-        error = nn.functional.smooth_l1_loss(output.xy, target, beta=self.beta, reduction="none")
+        xy = output.xy.float()  # the loss in float32 under autocast too: a bf16 target would be rounded
+        error = nn.functional.smooth_l1_loss(xy, batch["target_xy"].to(xy.dtype), beta=self.beta, reduction="none")
         return {"point": error.sum(-1).mean()}

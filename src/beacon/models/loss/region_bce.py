@@ -44,9 +44,10 @@ class RegionBCELoss(TermsLoss):
         """{"region": the BCE} and, when their weights are > 0, "referent" and "guess", each times its weight."""
         if output.kind != "heatmap":
             raise ValueError(f"loss=region_bce needs a heatmap head, got a {output.kind} head; use loss=point")
-        target = batch["region_mask"].to(output.logits.dtype)
-        weight = torch.tensor(self.pos_weight, dtype=output.logits.dtype, device=output.logits.device)
-        terms = {"region": nn.functional.binary_cross_entropy_with_logits(output.logits, target, pos_weight=weight)}
+        logits = output.logits.float()  # the loss in float32 under autocast too
+        target = batch["region_mask"].to(logits.dtype)
+        weight = torch.tensor(self.pos_weight, dtype=logits.dtype, device=logits.device)
+        terms = {"region": nn.functional.binary_cross_entropy_with_logits(logits, target, pos_weight=weight)}
         if self.referent_weight > 0:
             if output.referent is None:
                 raise ValueError(
