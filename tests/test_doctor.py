@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+import torch
+
 from beacon import doctor
 from beacon.config import compose
 from beacon.geometry.scatter import torch_scatter_available
@@ -18,6 +20,8 @@ def test_report_covers_versions_backend_accelerator_flags_and_paths() -> None:
     assert values[("package", "torch")].startswith("2.")
     expected = "ok" if torch_scatter_available() else "not installed"
     assert values[("backend", "torch-scatter")].startswith(expected)
+    native = torch.ops.mkldnn._is_mkldnn_bf16_supported()
+    assert values[("backend", "CPU bf16")].startswith("native" if native else "emulated")
     assert ("offline", "HF_HUB_OFFLINE") in values and values[("paths", "data_dir")] == "/nowhere/data (missing)"
 
 

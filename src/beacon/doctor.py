@@ -1,8 +1,8 @@
 """``python -m beacon.doctor [paths.*=...]``: the first thing to run when something is off.
 
 Prints Python and package versions, whether the torch-scatter extension imports and agrees with the native
-backend, the accelerators torch sees, the offline flags, and the data and weights paths of the config (a Hydra app
-of ``paths``, conf/doctor.yaml; it writes no file).
+backend, whether the CPU runs bf16 natively, the accelerators torch sees, the offline flags, and the data and
+weights paths of the config (a Hydra app of ``paths``, conf/doctor.yaml; it writes no file).
 """
 
 from __future__ import annotations
@@ -66,6 +66,14 @@ def scatter_check() -> str:
     return f"ok (agrees with native torch to {worst:.1e})"
 
 
+def cpu_bf16() -> str:
+    """Whether this CPU runs bf16 natively (AVX512-BF16 or AMX), where ``trainer.precision=bf16-mixed`` pays."""
+    capability = torch.backends.cpu.get_cpu_capability()
+    if torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported():
+        return f"native ({capability}): trainer.precision=bf16-mixed makes CPU steps cheaper (docs/benchmarks.md)"
+    return f"emulated ({capability}): keep trainer.precision=32-true on this CPU"
+
+
 def accelerators() -> list[str]:
     found = []
     if torch.cuda.is_available():
@@ -86,6 +94,7 @@ def report(cfg: DictConfig) -> list[tuple[str, str, str]]:
     rows += [("package", name, version) for name, version in package_versions().items()]
     rows.append(("backend", "torch-scatter", scatter_check()))
     rows.append(("backend", "torch threads", str(torch.get_num_threads())))
+    rows.append(("backend", "CPU bf16", cpu_bf16()))
     rows += [("accelerator", "device", name) for name in accelerators()]
     rows += [("offline", flag, os.environ.get(flag, "(unset)")) for flag in OFFLINE_FLAGS]
     for key, path in config_paths(cfg).items():

@@ -112,6 +112,9 @@ class SECONDGeometryBranch(nn.Module):
     def forward(self, depth: torch.Tensor, intrinsics: torch.Tensor, cam_to_agent: torch.Tensor) -> torch.Tensor:
         with torch.no_grad():
             volume = self.voxel_features(depth, intrinsics, cam_to_agent)
-        encoded = self.encoder(volume.contiguous(memory_format=torch.channels_last_3d))  # (B, 8b, D, G, G)
-        batch, channels, height, size, _ = encoded.shape
-        return self.collapse(encoded.reshape(batch, channels * height, size, size))
+        # float32 under a CPU autocast: torch 2.14.1's oneDNN bf16 backward through this stack of 3D convolutions
+        # returned, now and then, gradients of 1e19 and more (docs/benchmarks.md); CUDA autocast is unaffected.
+        with torch.autocast("cpu", enabled=False):
+            encoded = self.encoder(volume.contiguous(memory_format=torch.channels_last_3d))  # (B, 8b, D, G, G)
+            batch, channels, height, size, _ = encoded.shape
+            return self.collapse(encoded.reshape(batch, channels * height, size, size))
