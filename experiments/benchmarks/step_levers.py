@@ -1,11 +1,13 @@
-"""Stage-2 step levers that leave the model as it is: channels-last 2-D convolutions and ``torch.compile`` on CPU,
-each against the eager step in the same run (issue 22 asks for both to be reported, winning or not).
+"""Stage-2 step levers that leave the model as it is: channels-last 2-D convolutions, ``torch.compile`` on CPU and
+bf16 autocast (what ``trainer.precision=bf16-mixed`` does), each against the eager float32 step in the same run
+(issue 22 asks for them to be reported, winning or not).
 
 ``experiment=full`` at batch 16, four instructions of each of four observations (``observation_group=4``), AdamW as
 in training. Each lever gets its own model built from the same seed; the sides alternate for ``--rounds`` rounds of
 ``--steps`` optimiser steps after a warm-up, and the table gives each side's median step and its ratio to the
 eager one. ``torch.compile`` wraps the heatmap head (the ConvFuser decoder: three 3×3 convolutions per instruction
-at G = 64, most of the step's time); its first step, which compiles, is timed apart.
+at G = 64, most of the step's time); its first step, which compiles, is timed apart. Under bf16 autocast the
+SECOND 3D stack, the distributions over the cells and the losses stay float32 (the model does that itself).
 
     python experiments/benchmarks/step_levers.py
     python experiments/benchmarks/step_levers.py --write docs/benchmarks.md
@@ -24,7 +26,7 @@ from train_step import _batch
 
 from beacon.lit.stages import Stage2Module
 
-LEVERS = ("eager", "channels_last", "compile_head")
+LEVERS = ("eager", "channels_last", "compile_head", "bf16_autocast")
 
 
 def build(lever: str, cfg, batch: dict):
@@ -39,9 +41,13 @@ def build(lever: str, cfg, batch: dict):
         model.head = torch.compile(model.head)
     optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
 
+    autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=lever == "bf16_autocast")
+
     def step() -> None:
         optimiser.zero_grad(set_to_none=True)
-        model.loss(model(batch).head, batch).backward()
+        with autocast:  # what trainer.precision=bf16-mixed does around the forward and the loss
+            loss = model.loss(model(batch).head, batch)
+        loss.backward()
         optimiser.step()
 
     start = time.perf_counter()
