@@ -60,6 +60,23 @@ def test_project_inverts_unproject_batched() -> None:
         assert torch.allclose(z[:, view], depth[:, view].reshape(2, -1), atol=1e-4)
 
 
+def test_the_camera_maths_keep_float32_under_a_bf16_autocast() -> None:
+    """A bf16 autocast would run the products in bf16: points a centimetre off at a few metres."""
+    intrinsics, cam_to_agent = rig(size=(6, 10))
+    yawed = cam_to_agent.clone()
+    yawed[:, :3, 3] = torch.tensor([0.3, -0.2, 1.25])
+    depth = torch.rand(4, 6, 10) * 5 + 0.5
+    plain = unproject_depth(depth, intrinsics, yawed)
+    plain_uv, plain_z = project_points(plain.reshape(-1, 3), intrinsics, yawed)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        cast = unproject_depth(depth, intrinsics, yawed)
+        cast_uv, cast_z = project_points(cast.reshape(-1, 3), intrinsics, yawed)
+        inverse = invert_rigid(yawed)
+    assert cast.dtype == cast_uv.dtype == inverse.dtype == torch.float32
+    for a, b in ((cast, plain), (cast_uv, plain_uv), (cast_z, plain_z), (inverse, invert_rigid(yawed))):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
 def test_points_behind_a_camera_have_negative_depth() -> None:
     intrinsics, cam_to_agent = rig()
     _, z = project_points(torch.tensor([[-3.0, 0.0, 1.0]]), intrinsics, cam_to_agent)

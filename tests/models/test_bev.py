@@ -181,6 +181,24 @@ def test_second_keeps_the_grid_and_collapses_height(z_bins: int, height: int) ->
     assert branch(depth, intrinsics, cam_to_agent).shape == (2, 5, 16, 16)
 
 
+def test_second_runs_in_float32_under_a_cpu_autocast_with_the_same_output_and_gradients() -> None:
+    torch.manual_seed(0)
+    branch = SECONDGeometryBranch(1.6, 0.2, out_channels=5, z_bins=8, base_channels=2)
+    _, depth, intrinsics, cam_to_agent = synthetic_observation()
+    outputs = []
+    for autocast in (False, True):
+        branch.zero_grad()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=autocast):
+            out = branch(depth, intrinsics, cam_to_agent)
+        out.square().sum().backward()
+        outputs.append((out, [p.grad.clone() for p in branch.parameters()]))
+    (plain, plain_grads), (cast, cast_grads) = outputs
+    assert cast.dtype == torch.float32
+    torch.testing.assert_close(cast, plain, rtol=0, atol=0)
+    for a, b in zip(cast_grads, plain_grads, strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
 def test_second_voxel_features_of_one_point() -> None:
     # Pixel (2, 1) at depth 4 is the floor point (4, 1, 0): cell (0, 3); height bins of 0.15 m from -0.1, so bin 0
     # with the point 0.1 / 0.15 = 2/3 of the way up.

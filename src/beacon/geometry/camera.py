@@ -7,6 +7,7 @@ cy = H/2. ``cam_to_agent`` maps camera-frame points to the agent frame (x forwar
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import torch
@@ -37,11 +38,20 @@ def pixel_rays(height: int, width: int, intrinsics: torch.Tensor) -> torch.Tenso
     return torch.stack([x, y, torch.ones_like(x)], dim=-1)
 
 
+def _in_input_precision(device: torch.device) -> contextlib.AbstractContextManager:
+    """A context in which an autocast of ``device``'s type is off: the camera maths keep their inputs' precision
+    (a bf16 autocast would run their matrix products in bf16, a centimetre off at a few metres)."""
+    if torch.amp.is_autocast_available(device.type):
+        return torch.autocast(device.type, enabled=False)
+    return contextlib.nullcontext()
+
+
 def transform_points(points: torch.Tensor, transform: torch.Tensor) -> torch.Tensor:
     """Apply a 4×4 rigid transform. points (..., N, 3), transform (..., 4, 4) -> (..., N, 3)."""
     rotation = transform[..., :3, :3]
     translation = transform[..., :3, 3]
-    return points @ rotation.transpose(-1, -2) + translation[..., None, :]
+    with _in_input_precision(points.device):
+        return points @ rotation.transpose(-1, -2) + translation[..., None, :]
 
 
 def invert_rigid(transform: torch.Tensor) -> torch.Tensor:
@@ -49,7 +59,8 @@ def invert_rigid(transform: torch.Tensor) -> torch.Tensor:
     rotation_t = transform[..., :3, :3].transpose(-1, -2)
     inverse = torch.zeros_like(transform)
     inverse[..., :3, :3] = rotation_t
-    inverse[..., :3, 3] = -(rotation_t @ transform[..., :3, 3, None])[..., 0]
+    with _in_input_precision(transform.device):
+        inverse[..., :3, 3] = -(rotation_t @ transform[..., :3, 3, None])[..., 0]
     inverse[..., 3, 3] = 1.0
     return inverse
 
