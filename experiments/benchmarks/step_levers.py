@@ -55,18 +55,18 @@ def build(lever: str, cfg, batch: dict):
     return step, time.perf_counter() - start
 
 
-def run(rounds: int, steps: int) -> dict[str, dict[str, float]]:
+def run(rounds: int, steps: int, levers: tuple[str, ...] = LEVERS) -> dict[str, dict[str, float]]:
     cfg = compose(["experiment=full"])
     batch = _batch(cfg, 16, 4)
-    built = {lever: build(lever, cfg, batch) for lever in LEVERS}
-    times: dict[str, list[float]] = {lever: [] for lever in LEVERS}
+    built = {lever: build(lever, cfg, batch) for lever in levers}
+    times: dict[str, list[float]] = {lever: [] for lever in levers}
     for _ in range(rounds):
         for lever, (step, _) in built.items():
             for _ in range(steps):
                 start = time.perf_counter()
                 step()
                 times[lever].append(time.perf_counter() - start)
-    return {lever: {"step_s": statistics.median(times[lever]), "first_s": built[lever][1]} for lever in LEVERS}
+    return {lever: {"step_s": statistics.median(times[lever]), "first_s": built[lever][1]} for lever in levers}
 
 
 def markdown(results: dict[str, dict[str, float]], rounds: int, steps: int, note: str) -> str:
@@ -92,10 +92,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=3)
+    parser.add_argument("--levers", nargs="+", choices=LEVERS[1:], default=LEVERS[1:], help="besides eager")
     parser.add_argument("--note", default="", help="said after the machine line (e.g. what else ran)")
     parser.add_argument("--write", help="markdown file whose step_levers section is replaced")
     args = parser.parse_args()
-    table = markdown(run(args.rounds, args.steps), args.rounds, args.steps, args.note)
+    table = markdown(run(args.rounds, args.steps, ("eager", *args.levers)), args.rounds, args.steps, args.note)
     print(table)
     if args.write:
         write_section(args.write, "step_levers", table)
