@@ -123,7 +123,7 @@ class ReferentFusion(nn.Module):
         pooled, _ = self.pool(queries, text, text, key_padding_mask=~hidden_mask.bool(), need_weights=False)
         reference = self.reference(pooled)  # (B, R, c)
         keys = self.keys(cells).flatten(2)  # (B, c, S²)
-        # float32 under autocast too: the distributions over the cells, their positions and their losses
+        # float32 under autocast too: the distributions over the cells and the losses taken on them
         log_p = torch.log_softmax(self.match_scale * (reference @ keys).float(), dim=-1)
         return log_p, self.mean_position(log_p.exp())
 
