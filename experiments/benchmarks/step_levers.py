@@ -2,8 +2,8 @@
 bf16 autocast (what ``trainer.precision=bf16-mixed`` does), each against the eager float32 step in the same run
 (issue 22 asks for them to be reported, winning or not).
 
-``experiment=full`` at batch 16, four instructions of each of four observations (``observation_group=4``), AdamW as
-in training. Each lever gets its own model built from the same seed; the sides alternate for ``--rounds`` rounds of
+``experiment=full`` (or ``--experiment``) at batch 16, four instructions of each of four observations
+(``observation_group=4``), AdamW as in training. Each lever gets its own model built from the same seed; the sides alternate for ``--rounds`` rounds of
 ``--steps`` optimiser steps after a warm-up, and the table gives each side's median step and its ratio to the
 eager one. ``torch.compile`` wraps the heatmap head (the ConvFuser decoder: three 3×3 convolutions per instruction
 at G = 64, most of the step's time); its first step, which compiles, is timed apart. Under bf16 autocast the
@@ -11,6 +11,8 @@ SECOND 3D stack, the distributions over the cells and the losses stay float32 (t
 
     python experiments/benchmarks/step_levers.py
     python experiments/benchmarks/step_levers.py --write docs/benchmarks.md
+    python experiments/benchmarks/step_levers.py --experiment full_guess_image_foundation --levers bf16_autocast \
+        --write docs/benchmarks.md   # its own section, step_levers_full_guess_image_foundation
 """
 
 from __future__ import annotations
@@ -55,8 +57,10 @@ def build(lever: str, cfg, batch: dict):
     return step, time.perf_counter() - start
 
 
-def run(rounds: int, steps: int, levers: tuple[str, ...] = LEVERS) -> dict[str, dict[str, float]]:
-    cfg = compose(["experiment=full"])
+def run(
+    rounds: int, steps: int, levers: tuple[str, ...] = LEVERS, experiment: str = "full"
+) -> dict[str, dict[str, float]]:
+    cfg = compose([f"experiment={experiment}"])
     batch = _batch(cfg, 16, 4)
     built = {lever: build(lever, cfg, batch) for lever in levers}
     times: dict[str, list[float]] = {lever: [] for lever in levers}
@@ -69,14 +73,22 @@ def run(rounds: int, steps: int, levers: tuple[str, ...] = LEVERS) -> dict[str, 
     return {lever: {"step_s": statistics.median(times[lever]), "first_s": built[lever][1]} for lever in levers}
 
 
-def markdown(results: dict[str, dict[str, float]], rounds: int, steps: int, note: str) -> str:
+def section_name(experiment: str) -> str:
+    """The docs section a run writes: ``step_levers`` for ``full``, one of its own for any other experiment."""
+    return "step_levers" if experiment == "full" else f"step_levers_{experiment}"
+
+
+def markdown(
+    results: dict[str, dict[str, float]], rounds: int, steps: int, note: str, experiment: str = "full"
+) -> str:
     eager = results["eager"]["step_s"]
+    title = "" if experiment == "full" else f" for `experiment={experiment}`"
     lines = [
-        "### Stage-2 step levers (`experiments/benchmarks/step_levers.py`)",
+        f"### Stage-2 step levers{title} (`experiments/benchmarks/step_levers.py`)",
         "",
         machine_description() + (f" {note}" if note else ""),
         "",
-        f"`experiment=full`, batch 16 as 4 observations × 4 instructions; median of {rounds} alternating rounds × "
+        f"`experiment={experiment}`, batch 16 as 4 observations × 4 instructions; median of {rounds} alternating rounds × "
         f"{steps} optimiser steps per side after its first step. `ratio` = s / step over the eager step's (below 1 is "
         "faster); `first step` includes `torch.compile`'s compilation.",
         "",
@@ -90,16 +102,18 @@ def markdown(results: dict[str, dict[str, float]], rounds: int, steps: int, note
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--experiment", default="full", help="the experiment whose Stage-2 step is measured")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=3)
     parser.add_argument("--levers", nargs="+", choices=LEVERS[1:], default=LEVERS[1:], help="besides eager")
     parser.add_argument("--note", default="", help="said after the machine line (e.g. what else ran)")
     parser.add_argument("--write", help="markdown file whose step_levers section is replaced")
     args = parser.parse_args()
-    table = markdown(run(args.rounds, args.steps, ("eager", *args.levers)), args.rounds, args.steps, args.note)
+    results = run(args.rounds, args.steps, ("eager", *args.levers), args.experiment)
+    table = markdown(results, args.rounds, args.steps, args.note, args.experiment)
     print(table)
     if args.write:
-        write_section(args.write, "step_levers", table)
+        write_section(args.write, section_name(args.experiment), table)
 
 
 if __name__ == "__main__":

@@ -3,9 +3,11 @@
 Every job folder under ``dir`` with a ``metrics.json`` and a ``config.yaml`` is one (row, seed); the row is the
 ablation name, or the experiment name for ``ablation_name: none``. Each metric is the mean over seeds with a 95%
 interval that stays inside the metric's bounds (:mod:`beacon.intervals`), and the paper's number
-(:data:`beacon.findings.PAPER`) beside it where the paper reports one. Writes ``results.md``, ``results.csv``,
-``results.tex`` and ``results.json`` (keyed by row name) into ``out``, else ``hydra.run.dir`` when given, else
-``dir``. A Hydra app (conf/report.yaml, :func:`beacon.config.command`).
+(:data:`beacon.findings.PAPER`) beside it where the paper reports one. A row's jobs must be one recipe over distinct
+seeds (:func:`check_rows` refuses two runs of one seed, or jobs whose configs differ in more than the seed and
+where they ran); seeds evaluated on different datasets are pooled but named under the table. Writes
+``results.md``, ``results.csv``, ``results.tex`` and ``results.json`` (keyed by row name) into ``out``, else
+``hydra.run.dir`` when given, else ``dir``. A Hydra app (conf/report.yaml, :func:`beacon.config.command`).
 """
 
 from __future__ import annotations
@@ -52,12 +54,83 @@ TABLES = {
 }
 
 
+#: Config keys (dotted; one ending in a dot names a whole subtree) that say where a job ran, how it logged and how
+#: fast it loaded, not what it trained: the only keys besides ``seed`` in which a row's jobs may differ.
+NOT_RECIPE = (
+    "seed",
+    "run_name",
+    "ckpt_path",
+    "paths.",
+    "logger.",
+    "checkpoint.",
+    "train_images.",
+    "trainer.enable_progress_bar",
+    "trainer.log_every_n_steps",
+    "data.root",
+    "data.num_workers",
+    "data.chunk_bytes",
+    "data.overwrite",
+    "data.loader.num_workers",
+    "data.loader.build_if_missing",
+)
+
+
+def recipe(config: dict[str, Any]) -> dict[str, Any]:
+    """A job's config as dotted keys -> values, without :data:`NOT_RECIPE`: what the seeds of one row share."""
+    flat: dict[str, Any] = {}
+
+    def walk(node: dict[str, Any], prefix: str) -> None:
+        for key, value in node.items():
+            if isinstance(value, dict):
+                walk(value, f"{prefix}{key}.")
+            else:
+                flat[f"{prefix}{key}"] = value
+
+    walk(config, "")
+    return {key: value for key, value in flat.items() if not _not_recipe(key)}
+
+
+def _not_recipe(key: str) -> bool:
+    return any(key == name or (name.endswith(".") and key.startswith(name)) for name in NOT_RECIPE)
+
+
+def check_rows(rows: dict[str, list[dict[str, Any]]]) -> None:
+    """Refuse (SystemExit naming the row, the folders and the keys) a row with one seed in two jobs — two runs of
+    one seed are not two seeds — or trained jobs whose :func:`recipe` differs, which are not seeds of one row."""
+    for row, jobs in rows.items():
+        by_seed: dict[Any, list[str]] = defaultdict(list)
+        for job in jobs:
+            by_seed[job["seed"]].append(job["folder"])
+        repeated = {seed: folders for seed, folders in by_seed.items() if len(folders) > 1}
+        if repeated:
+            seed, folders = next(iter(repeated.items()))
+            raise SystemExit(
+                f"row {row!r}: seed {seed} is in {len(folders)} jobs ({', '.join(folders)}); two runs of one seed are "
+                "not two seeds: keep one, or give the other its own experiment_name"
+            )
+        recipes = [(job["folder"], job["recipe"]) for job in jobs if "recipe" in job]
+        keys = sorted(set().union(*(r for _, r in recipes))) if recipes else []
+        absent = "<absent>"
+        differing = [k for k in keys if len({json.dumps(r.get(k, absent), default=str) for _, r in recipes}) > 1]
+        if differing:
+            shown = "; ".join(
+                f"{k}: " + ", ".join(f"{r.get(k, absent)} in {folder}" for folder, r in recipes) for k in differing[:4]
+            )
+            more = f" and {len(differing) - 4} more" if len(differing) > 4 else ""
+            raise SystemExit(
+                f"row {row!r}: its jobs are not one recipe, their configs differ in {shown}{more}; give each recipe "
+                "its own experiment_name (or report them from separate folders)"
+            )
+
+
 def collect(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
-    """row name -> the metrics.json contents of its seeds (with ``seed`` added). A trained job is a folder with
-    ``metrics.json`` and ``config.yaml``; a scored baseline (``beacon.eval baseline=NAME out=...``) a folder whose
-    ``metrics.json`` names the baseline in its provenance (row: the baseline's name)."""
+    """row name -> the metrics.json contents of its seeds (with ``seed``, ``folder`` and, for a trained job, its
+    :func:`recipe` added). A trained job is a folder with ``metrics.json`` and ``config.yaml``; a scored baseline
+    (``beacon.eval baseline=NAME out=...``) a folder whose ``metrics.json`` names the baseline in its provenance
+    (row: the baseline's name)."""
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for metrics_file in sorted(Path(sweep_dir).rglob("metrics.json")):
+    sweep_dir = Path(sweep_dir)
+    for metrics_file in sorted(sweep_dir.rglob("metrics.json")):
         metrics = json.loads(metrics_file.read_text())
         config_file = metrics_file.parent / "config.yaml"
         baseline = metrics.get("provenance", {}).get("baseline")
@@ -66,11 +139,13 @@ def collect(sweep_dir: str | Path) -> dict[str, list[dict[str, Any]]]:
             ablation = config.get("ablation_name", "none")
             row, seed = (config["experiment_name"] if ablation == "none" else ablation), config.get("seed")
             metrics["schedule"] = schedule(config)
+            metrics["recipe"] = recipe(config)
         elif baseline:
             row, seed = baseline, metrics["provenance"].get("baseline_seed", 0)
         else:
             continue
-        rows[row].append({**metrics, "seed": seed})
+        folder = metrics_file.parent.relative_to(sweep_dir).as_posix()
+        rows[row].append({**metrics, "seed": seed, "folder": folder})
     return dict(rows)
 
 
@@ -150,6 +225,9 @@ def aggregate(jobs: list[dict[str, Any]]) -> dict[str, Any]:
             diagnostics[name] = intervals.proportion(values, [_lookup(job, count_path) for job in jobs])
     out["diagnostics"] = diagnostics
     out["schedules"] = sorted({job["schedule"] for job in jobs if job.get("schedule")})
+    out["datasets"] = sorted(
+        {job["provenance"]["data_manifest_hash"] for job in jobs if job.get("provenance", {}).get("data_manifest_hash")}
+    )
     out["baseline"] = jobs[0].get("provenance", {}).get("baseline")
     for breakdown in BREAKDOWNS:
         groups = set.intersection(*(set(job.get(breakdown, {})) for job in jobs))
@@ -179,6 +257,10 @@ def markdown(results: dict[str, Any]) -> str:
     schedules = sorted({s for result in results.values() for s in result.get("schedules", [])})
     if schedules:
         lines += ["Training schedules (optimiser steps × batch): " + "; ".join(schedules) + ".", ""]
+    mixed = {row: result["datasets"] for row, result in results.items() if len(result.get("datasets", [])) > 1}
+    if mixed:
+        named = "; ".join(f"{row} ({', '.join(datasets)})" for row, datasets in mixed.items())
+        lines += [f"Rows whose seeds were evaluated on different datasets (data fingerprints): {named}.", ""]
     tabled = {row for rows in TABLES.values() for row in rows}
     others = tuple(row for row in results if row not in tabled)
     for title, rows in {**TABLES, **({"Other rows": others} if others else {})}.items():
@@ -270,6 +352,7 @@ def report(sweep_dir: str | Path, out_dir: str | Path | None = None) -> dict[str
     jobs = collect(sweep_dir)
     if not jobs:
         raise SystemExit(f"no finished jobs (metrics.json + config.yaml) under {sweep_dir}")
+    check_rows(jobs)
     results = {row: aggregate(seeds) for row, seeds in sorted(jobs.items())}
     for row in results:
         results[row]["paper"] = findings.PAPER.get(row)
