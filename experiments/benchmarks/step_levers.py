@@ -3,11 +3,12 @@ bf16 autocast (what ``trainer.precision=bf16-mixed`` does), each against the eag
 (issue 22 asks for them to be reported, winning or not).
 
 ``experiment=full`` (or ``--experiment``) at batch 16, four instructions of each of four observations
-(``observation_group=4``), AdamW as in training. Each lever gets its own model built from the same seed; the sides alternate for ``--rounds`` rounds of
-``--steps`` optimiser steps after a warm-up, and the table gives each side's median step and its ratio to the
-eager one. ``torch.compile`` wraps the heatmap head (the ConvFuser decoder: three 3×3 convolutions per instruction
-at G = 64, most of the step's time); its first step, which compiles, is timed apart. Under bf16 autocast the
-SECOND 3D stack, the distributions over the cells and the losses stay float32 (the model does that itself).
+(``observation_group=4``), AdamW as in training. Each lever gets its own model built from the same seed; the sides
+alternate for ``--rounds`` rounds of ``--steps`` optimiser steps after a warm-up, and the table gives each side's
+median step and its ratio to the eager one. ``torch.compile`` wraps the heatmap head (the ConvFuser decoder: three
+3×3 convolutions per instruction at G = 64, most of the step's time); its first step, which compiles, is timed
+apart. Under bf16 autocast the SECOND 3D stack, the distributions over the cells and the losses stay float32 (the
+model does that itself).
 
     python experiments/benchmarks/step_levers.py
     python experiments/benchmarks/step_levers.py --write docs/benchmarks.md
@@ -88,9 +89,9 @@ def markdown(
         "",
         machine_description() + (f" {note}" if note else ""),
         "",
-        f"`experiment={experiment}`, batch 16 as 4 observations × 4 instructions; median of {rounds} alternating rounds × "
-        f"{steps} optimiser steps per side after its first step. `ratio` = s / step over the eager step's (below 1 is "
-        "faster); `first step` includes `torch.compile`'s compilation.",
+        f"`experiment={experiment}`, batch 16 as 4 observations × 4 instructions; median of {rounds} alternating "
+        f"rounds × {steps} optimiser steps per side after its first step. `ratio` = s / step over the eager step's "
+        "(below 1 is faster); `first step` includes `torch.compile`'s compilation.",
         "",
         "| lever | s / step | ratio | first step s |",
         "|---|---:|---:|---:|",
