@@ -79,9 +79,7 @@ def section_name(experiment: str) -> str:
     return "step_levers" if experiment == "full" else f"step_levers_{experiment}"
 
 
-def markdown(
-    results: dict[str, dict[str, float]], rounds: int, steps: int, note: str, experiment: str = "full"
-) -> str:
+def markdown(results: dict[str, dict[str, float]], rounds: int, steps: int, note: str, experiment: str = "full") -> str:
     eager = results["eager"]["step_s"]
     title = "" if experiment == "full" else f" for `experiment={experiment}`"
     lines = [
