@@ -45,6 +45,7 @@ bench: setup
 	$(PY) experiments/benchmarks/data_build.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/train_step.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/step_levers.py --write docs/benchmarks.md
+	$(PY) experiments/benchmarks/step_levers.py --experiment full_guess_image_foundation --levers bf16_autocast --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/voxelize.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/predictor.py --write docs/benchmarks.md
 	$(PY) experiments/benchmarks/scaling.py --write docs/benchmarks.md
