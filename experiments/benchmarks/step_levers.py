@@ -106,7 +106,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3)
     parser.add_argument("--levers", nargs="+", choices=LEVERS[1:], default=LEVERS[1:], help="besides eager")
     parser.add_argument("--note", default="", help="said after the machine line (e.g. what else ran)")
-    parser.add_argument("--write", help="markdown file whose step_levers section is replaced")
+    parser.add_argument("--write", help="markdown file whose section (section_name) is replaced")
     args = parser.parse_args()
     results = run(args.rounds, args.steps, ("eager", *args.levers), args.experiment)
     table = markdown(results, args.rounds, args.steps, args.note, args.experiment)

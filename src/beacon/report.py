@@ -25,6 +25,7 @@ from omegaconf import DictConfig
 from beacon import findings, intervals
 from beacon.cli import output_dir
 from beacon.config import command
+from beacon.data.builder import WHERE_AND_HOW_FAST
 
 SUBSETS = ("val", "val_occluded")
 COLUMNS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
@@ -66,10 +67,7 @@ NOT_RECIPE = (
     "train_images.",
     "trainer.enable_progress_bar",
     "trainer.log_every_n_steps",
-    "data.root",
-    "data.num_workers",
-    "data.chunk_bytes",
-    "data.overwrite",
+    *(f"data.{key}" for key in WHERE_AND_HOW_FAST),
     "data.loader.num_workers",
     "data.loader.build_if_missing",
 )

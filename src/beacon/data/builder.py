@@ -31,10 +31,15 @@ SPLITS = ("train", "val")
 _SIMULATORS: dict[str, Any] = {}
 
 
+#: Keys of the data config that say where a dataset goes and how fast it is built, not what it holds.
+WHERE_AND_HOW_FAST = ("root", "overwrite", "num_workers", "chunk_bytes")
+
+
 def data_config_dict(data: DictConfig) -> dict[str, Any]:
-    """The parts of the data config that determine the content (not where it goes or how fast it is built)."""
+    """The parts of the data config that determine the content (not where it goes or how fast it is built, nor how
+    it is loaded)."""
     content = OmegaConf.to_container(data, resolve=True)
-    for key in ("root", "overwrite", "num_workers", "loader", "chunk_bytes"):
+    for key in (*WHERE_AND_HOW_FAST, "loader"):
         content.pop(key, None)
     content["grid"] = {"extent_m": float(data.grid.extent_m), "cell_m": float(data.grid.cell_m)}
     return content
