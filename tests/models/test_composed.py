@@ -292,16 +292,19 @@ def test_full_referent_supervises_the_referent_of_fusion_referent_on_a_real_batc
     assert model.head.fusion.keys.weight.grad.abs().sum() > 0
 
 
-def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(tiny_train) -> None:
+@pytest.mark.parametrize(
+    ("experiment", "expected_terms"), [("full_referent", {"region", "referent", "guess"}), ("full", {"region", "guess"})]
+)
+def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(tiny_train, experiment, expected_terms) -> None:
     torch.manual_seed(0)
-    cfg = compose(["experiment=full_referent", "model.fusion.nav_guess=true", "model.loss.guess_weight=1.0"])
+    cfg = compose([f"experiment={experiment}", "model.fusion.nav_guess=true", "model.loss.guess_weight=1.0"])
     model = build_model(cfg.model, GRID)
     real_batch = collate([tiny_train[k] for k in range(4)])
     output = model(real_batch)
     assert output.head.guess is not None and output.head.guess.log_p.shape[:2] == (4, 1)
     with_guess = model.loss(output.head, real_batch)
     terms = model.loss.terms(output.head, real_batch)
-    assert set(terms) == {"region", "referent", "guess"}
+    assert set(terms) == expected_terms
     torch.testing.assert_close(sum(terms.values()), with_guess)
     logits, region = output.head.logits, real_batch["region_mask"].float()
     p = torch.sigmoid(logits)
@@ -312,7 +315,7 @@ def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(tiny_tr
     with_guess.backward()
     assert model.head.fusion.guess.weight.grad.abs().sum() > 0
     with pytest.raises(CompositionError, match="nav_guess"):
-        build_model(compose(["experiment=full_referent", "model.loss.guess_weight=1.0"]).model, GRID)
+        build_model(compose([f"experiment={experiment}", "model.loss.guess_weight=1.0"]).model, GRID)
 
 
 def test_under_bf16_autocast_the_decoder_runs_in_bf16_and_the_cell_distributions_and_losses_in_float32(

@@ -4,3 +4,5 @@ _target_: beacon.models.fusion.convfuser.ConvFuserDecoder
 nav_channels: 32
 fused_channels: 64
 start_size: 8
+nav_guess: false          # beyond the paper: a guess of the target's cell read off [NAV], for loss.guess_weight only
+guess_size: 32            # the guess's cells a side (must divide the grid size)

@@ -144,8 +144,8 @@ def check_composition(model_cfg: DictConfig) -> None:
     guesses = takes_fusion(head) and model_cfg.fusion.get("nav_guess", False)
     if float(model_cfg.loss.get("guess_weight", 0.0)) > 0 and not guesses:
         raise CompositionError(
-            "loss.guess_weight > 0 needs a fusion that guesses the target: model/fusion=referent with "
-            "model.fusion.nav_guess=true, under a head that takes a fusion"
+            "loss.guess_weight > 0 needs a fusion that guesses the target: model/fusion=referent or convfuser "
+            "with model.fusion.nav_guess=true, under a head that takes a fusion"
         )
 
 

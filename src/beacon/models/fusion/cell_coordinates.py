@@ -17,3 +17,9 @@ def coordinate_channels(grid: BEVGrid, size: int) -> torch.Tensor:
     r = torch.sqrt(x**2 + y**2)
     theta = torch.atan2(y, x)
     return torch.stack([x, y, r, torch.cos(theta), torch.sin(theta)])
+
+
+def cell_centres(grid: BEVGrid, size: int) -> torch.Tensor:
+    """(size², 2): the agent-frame centres in metres of ``grid``'s cells pooled to ``size`` a side, row-major (the
+    cells a :class:`~beacon.models.kinds.Referent` distribution is over)."""
+    return (coordinate_channels(grid, size)[:2] * grid.extent_m).flatten(1).T.contiguous()

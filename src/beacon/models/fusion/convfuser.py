@@ -5,7 +5,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from beacon.geometry import BEVGrid
+from beacon.models.fusion.cell_coordinates import cell_centres
 from beacon.models.fusion.nav_to_bev import NavToBEV
+from beacon.models.kinds import FusionOutput, Referent
 from beacon.registry import register
 
 
@@ -21,6 +24,13 @@ class ConvFuserDecoder(nn.Module):
     ReLU. ``backbone`` (B, fused_channels, G, G) -> (B, backbone.out_channels, G, G) runs between the fuser and the
     head: none in ``fusion=convfuser``, BEVFusion's SECOND + SECONDFPN in ``fusion=convfuser_second``.
     The head after it is BEVFusion's segmentation head shape. bev (B, C, G, G), nav (B, D) -> (B, G, G).
+
+    With ``nav_guess`` (beyond the paper, a training aid that leaves the forward map as it is): a linear map of the
+    LayerNormed [NAV] state to one logit per cell of a ``guess_size`` grid and a softmax over them, returned as
+    :class:`FusionOutput`'s ``guess`` for ``loss.guess_weight`` to supervise with the target, so that [NAV] gets a
+    direct gradient toward where the target is. The logits do not read it (the paper's decoder is unchanged), so
+    with ``guess_weight`` 0 the extra map only costs its linear layer. It needs ``grid_extent_m`` and
+    ``grid_cell_m`` (the model builder fills them in).
     """
 
     def __init__(
@@ -32,8 +42,22 @@ class ConvFuserDecoder(nn.Module):
         fused_channels: int = 64,
         start_size: int = 8,
         backbone: nn.Module | None = None,
+        nav_guess: bool = False,
+        guess_size: int = 32,
+        grid_extent_m: float | None = None,
+        grid_cell_m: float | None = None,
     ) -> None:
         super().__init__()
+        self.guess_norm, self.guess = None, None
+        if nav_guess:
+            if grid_extent_m is None or grid_cell_m is None:
+                raise ValueError("nav_guess needs grid_extent_m and grid_cell_m, the cells the guess is over")
+            grid = BEVGrid(grid_extent_m, grid_cell_m)
+            if grid.size % guess_size:
+                raise ValueError(f"guess_size {guess_size} must divide the grid size {grid.size}")
+            self.register_buffer("centres", cell_centres(grid, guess_size), persistent=False)
+            self.guess_norm = nn.LayerNorm(nav_dim)
+            self.guess = nn.Linear(nav_dim, guess_size * guess_size)
         self.nav_to_bev = NavToBEV(nav_dim, grid_size, nav_channels, start_size)
         self.fuser = conv_bn_relu(bev_channels + nav_channels, fused_channels)
         self.backbone = nn.Identity() if backbone is None else backbone
@@ -42,6 +66,11 @@ class ConvFuserDecoder(nn.Module):
 
     def forward(
         self, bev: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
-    ) -> torch.Tensor:
+    ) -> torch.Tensor | FusionOutput:
         fused = self.fuser(torch.cat([bev, self.nav_to_bev(nav)], dim=1))
-        return self.decoder(self.backbone(fused))[:, 0]
+        logits = self.decoder(self.backbone(fused))[:, 0]
+        if self.guess is None:
+            return logits
+        # float32 under autocast too: the distribution over the cells and the loss taken on it
+        log_p = torch.log_softmax(self.guess(self.guess_norm(nav)).float(), dim=-1)[:, None]
+        return FusionOutput(logits, None, Referent(log_p, self.centres))

@@ -30,7 +30,7 @@ import torch
 from torch import nn
 
 from beacon.geometry import BEVGrid
-from beacon.models.fusion.cell_coordinates import coordinate_channels
+from beacon.models.fusion.cell_coordinates import cell_centres, coordinate_channels
 from beacon.models.fusion.nav_to_bev import NavToBEV
 from beacon.models.fusion.token_mean import token_mean
 from beacon.models.kinds import FusionOutput, Referent
@@ -84,8 +84,7 @@ class ReferentFusion(nn.Module):
         self.guess_from = guess_from
         coords = coordinate_channels(grid, work_size)
         self.register_buffer("coords", coords, persistent=False)
-        # the working cells' centres in metres, (S², 2): the first two coordinate channels times the extent
-        self.register_buffer("centres", (coords[:2] * grid_extent_m).flatten(1).T.contiguous(), persistent=False)
+        self.register_buffer("centres", cell_centres(grid, work_size), persistent=False)
         self.cells = nn.Sequential(nn.Conv2d(bev_channels + 5, channels, 1), nn.GELU())
         self.keys = nn.Conv2d(channels, channels, 1)
         self.text_norm = nn.LayerNorm(nav_dim)

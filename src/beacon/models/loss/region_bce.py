@@ -60,7 +60,7 @@ class RegionBCELoss(TermsLoss):
             if output.guess is None:
                 raise ValueError(
                     "loss.guess_weight > 0 needs a fusion that guesses the target "
-                    "(model/fusion=referent with model.fusion.nav_guess=true)"
+                    "(model/fusion=referent or convfuser with model.fusion.nav_guess=true)"
                 )
             targets = [[point] for point in batch["target_xy"].tolist()]
             extra = referent_loss(output.guess, targets, self.referent_sigma_m, self.grid_extent_m)

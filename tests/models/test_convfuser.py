@@ -1,0 +1,70 @@
+"""fusion=convfuser: the paper's decoder, and its optional guess of the target read off [NAV] for the loss alone."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from beacon.geometry import BEVGrid
+from beacon.models.fusion.convfuser import ConvFuserDecoder
+from beacon.models.kinds import FusionOutput
+
+GRID = BEVGrid(6.4, 0.2)  # G = 64
+
+
+def _inputs():
+    torch.manual_seed(1)
+    bev, nav = torch.randn(2, 8, GRID.size, GRID.size), torch.randn(2, 16)
+    return bev, nav, torch.randn(2, 5, 16), torch.ones(2, 5, dtype=torch.bool)
+
+
+def _decoders() -> tuple[ConvFuserDecoder, ConvFuserDecoder]:
+    torch.manual_seed(0)
+    plain = ConvFuserDecoder(8, 16, GRID.size).eval()
+    guessing = ConvFuserDecoder(8, 16, GRID.size, nav_guess=True, grid_extent_m=6.4, grid_cell_m=0.2).eval()
+    missing, unexpected = guessing.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and sorted(missing) == ["guess.bias", "guess.weight", "guess_norm.bias", "guess_norm.weight"]
+    return plain, guessing
+
+
+def test_without_the_guess_the_decoder_returns_logits_per_cell() -> None:
+    plain, _ = _decoders()
+    with torch.no_grad():
+        logits = plain(*_inputs())
+    assert isinstance(logits, torch.Tensor) and logits.shape == (2, GRID.size, GRID.size)
+
+
+def test_the_guess_leaves_the_logits_as_they_are_and_is_a_distribution_from_nav_alone() -> None:
+    plain, guessing = _decoders()
+    bev, nav, hidden, mask = _inputs()
+    with torch.no_grad():
+        out = guessing(bev, nav, hidden, mask)
+        other_scene = guessing(torch.randn_like(bev), nav, torch.randn_like(hidden), mask)
+        expected_logits = plain(bev, nav, hidden, mask)
+    assert isinstance(out, FusionOutput) and out.referent is None
+    torch.testing.assert_close(out.logits, expected_logits, rtol=0, atol=0)  # the paper's forward, unchanged
+    assert out.guess.log_p.shape == (2, 1, 32 * 32) and out.guess.log_p.dtype == torch.float32
+    torch.testing.assert_close(out.guess.log_p.exp().sum(-1), torch.ones(2, 1))
+    torch.testing.assert_close(other_scene.guess.log_p, out.guess.log_p)  # [NAV] alone
+    # by hand: a softmax of the linear map of the LayerNormed [NAV]
+    normed = (nav - nav.mean(-1, keepdim=True)) / torch.sqrt(nav.var(-1, unbiased=False, keepdim=True) + 1e-5)
+    with torch.no_grad():
+        by_hand = torch.log_softmax(normed @ guessing.guess.weight.T + guessing.guess.bias, dim=-1)
+    torch.testing.assert_close(out.guess.log_p[:, 0], by_hand, atol=1e-5, rtol=1e-5)
+
+
+def test_the_guess_cells_are_the_centres_of_two_by_two_blocks_of_grid_cells() -> None:
+    _, guessing = _decoders()
+    fine = GRID.cell_centers()  # (G, G, 2)
+    cells = guessing.guess.weight.new_zeros(32 * 32, 2)
+    for i in range(32):
+        for j in range(32):
+            cells[i * 32 + j] = fine[2 * i : 2 * i + 2, 2 * j : 2 * j + 2].reshape(-1, 2).mean(0)
+    torch.testing.assert_close(guessing.centres, cells)
+
+
+def test_a_guess_without_its_grid_or_on_cells_that_do_not_divide_the_grid_is_refused() -> None:
+    with pytest.raises(ValueError, match="grid_extent_m"):
+        ConvFuserDecoder(8, 16, GRID.size, nav_guess=True)
+    with pytest.raises(ValueError, match="guess_size 24"):
+        ConvFuserDecoder(8, 16, GRID.size, nav_guess=True, guess_size=24, grid_extent_m=6.4, grid_cell_m=0.2)
