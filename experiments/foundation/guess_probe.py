@@ -7,7 +7,7 @@ heatmap), lies within 0.5 / 1 / 1.5 m (Euclidean) of the target. A guess that is
 landmark family means [NAV] itself says where a named object's target is; a guess near a prior (the same cells for
 every scene) means the decoder grounds it, if anything does.
 
-    python experiments/foundation/guess_probe.py RUN_DIR [RUN_DIR ...] --out experiments/foundation/runs/NAME/metrics.json
+    python experiments/foundation/guess_probe.py RUN_DIR [RUN_DIR ...] --out runs/NAME/metrics.json
 """
 
 from __future__ import annotations

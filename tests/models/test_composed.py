@@ -293,9 +293,12 @@ def test_full_referent_supervises_the_referent_of_fusion_referent_on_a_real_batc
 
 
 @pytest.mark.parametrize(
-    ("experiment", "expected_terms"), [("full_referent", {"region", "referent", "guess"}), ("full", {"region", "guess"})]
+    ("experiment", "expected_terms"),
+    [("full_referent", {"region", "referent", "guess"}), ("full", {"region", "guess"})],
 )
-def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(tiny_train, experiment, expected_terms) -> None:
+def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(
+    tiny_train, experiment: str, expected_terms: set[str]
+) -> None:
     torch.manual_seed(0)
     cfg = compose([f"experiment={experiment}", "model.fusion.nav_guess=true", "model.loss.guess_weight=1.0"])
     model = build_model(cfg.model, GRID)
