@@ -29,6 +29,10 @@ stages: [stage1, stage2]
 # `ckpt_path=last` resumes each stage from <run>/<stage>/checkpoints/last.ckpt when it exists (use it with the
 # run's folder: hydra.run.dir=...); a finished stage then ends at once.
 ckpt_path: null
+# A job about to train Stage 1 reuses the finished Stage 1 of a sibling job folder (the other jobs of its sweep) when
+# everything Stage 1 computes from is the same, down to the commit and thread count (beacon.lit.stage1_reuse;
+# docs/reliability.md). false: always train it.
+stage1_reuse: true
 # Checkpoints: <stage>/checkpoints/last.ckpt (written atomically) every N optimiser steps and at the end of a stage;
 # each records where in the data it was taken, so a killed run resumes exactly (docs/reliability.md). 0: at the end only.
 checkpoint:

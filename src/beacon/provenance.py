@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
 import subprocess
 from pathlib import Path
+
+#: The folders (relative to the checkout) whose files decide what beacon computes: its source and its configs.
+SOURCE_FOLDERS = ("src", "conf")
 
 
 def git_commit() -> str | None:
@@ -28,3 +32,27 @@ def git_commit() -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return f"{commit}-dirty" if status else commit
+
+
+def source_state() -> str | None:
+    """The source exactly, for deciding whether two processes compute the same thing: the commit, and when the
+    checkout has changes, ``+`` and 16 hex digits of the sha256 of ``git diff HEAD`` and of the files under
+    :data:`SOURCE_FOLDERS` that git does not track yet (nor ignores). None when :func:`git_commit` is None."""
+    commit = git_commit()
+    if commit is None or not commit.endswith("-dirty"):
+        return commit
+    top = Path(__file__).parents[2]
+    try:
+        diff = subprocess.run(["git", "diff", "HEAD", "--binary"], capture_output=True, timeout=60, cwd=top).stdout
+        untracked = subprocess.run(
+            ["git", "ls-files", "--others", "--exclude-standard", "-z", "--", *SOURCE_FOLDERS],
+            capture_output=True,
+            timeout=30,
+            cwd=top,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    digest = hashlib.sha256(diff)
+    for name in sorted(n for n in untracked.split(b"\0") if n):
+        digest.update(name + b"\0" + (top / name.decode()).read_bytes())
+    return f"{commit.removesuffix('-dirty')}+{digest.hexdigest()[:16]}"

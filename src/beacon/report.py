@@ -61,6 +61,7 @@ NOT_RECIPE = (
     "seed",
     "run_name",
     "ckpt_path",
+    "stage1_reuse",
     "paths.",
     "logger.",
     "checkpoint.",

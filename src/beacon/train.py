@@ -36,10 +36,11 @@ from beacon.data.datamodule import BeaconDataModule
 from beacon.lit.export import export
 from beacon.lit.heatmap_images import HeatmapImages
 from beacon.lit.resume import AtomicCheckpointIO, TrainingPosition
+from beacon.lit.stage1_reuse import adopt_stage1, finished_stage1_like, record_stage1, stage1_recipe
 from beacon.lit.stages import STAGES
 from beacon.metrics.evaluation import evaluate, provenance, table
 from beacon.models.composed import check_composition
-from beacon.provenance import git_commit
+from beacon.provenance import git_commit, source_state
 from beacon.viz.cases import draw_cases, model_heatmap
 
 
@@ -101,6 +102,8 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     vlm_state = None
     trained: list[dict[str, Any]] = []
+    # a sweep's jobs with the same Stage 1 train it once (beacon.lit.stage1_reuse); one process only
+    recipe = stage1_recipe(cfg, source_state()) if cfg.stage1_reuse and cfg.trainer.get("devices", 1) == 1 else None
     for stage in stages:
         # Seeded per stage: a stage's initialisation and randomness do not depend on whether the previous stage
         # trained in this process or was restored from its checkpoint (exact resume).
@@ -138,6 +141,12 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         resume = str(last) if cfg.ckpt_path == "last" and last.is_file() else None
         if resume is not None and trainer.is_global_zero:
             print(f"{stage}: resuming from {last}")
+        reused = None
+        if stage == "stage1" and recipe is not None and resume is None:
+            reused = finished_stage1_like(run_dir, recipe)
+            if reused is not None:
+                resume = str(adopt_stage1(reused, run_dir))
+                print(f"stage1: reusing the finished Stage 1 of {reused.parent} (the same recipe, stage1/recipe.json)")
         started = time.perf_counter()
         trainer.fit(module, train_dataloaders=data.train_dataloader(), ckpt_path=resume, weights_only=True)
         trainer.save_checkpoint(last, weights_only=False)  # the full state at the end of the stage
@@ -156,12 +165,15 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
                 "loss": float(loss) if loss is not None else float("nan"),
                 "checkpoint": str(last),
                 "devices": trainer.world_size,
+                "reused": reused,
             }
         )
         if trainer.is_global_zero:
             export(module, run_dir / stage / "export")
         if stage == "stage1":
             vlm_state = module.vlm.state_dict()
+            if recipe is not None and not trainer.interrupted:
+                record_stage1(run_dir, recipe)
     metrics, result = evaluate(
         module.model,
         data.splits["val"],
@@ -181,6 +193,9 @@ def print_summary(cfg: DictConfig, run_dir: Path, trained: list[dict[str, Any]],
     console.print(f"run folder  {run_dir}")
     for t in trained:
         where = Path(t["checkpoint"]).relative_to(run_dir) if t["checkpoint"] else "-"
+        if t["reused"] is not None:
+            console.print(f"{t['stage']:<7} {t['steps']:>5} steps reused from {t['reused']}   {where}")
+            continue
         console.print(
             f"{t['stage']:<7} {t['steps']:>5} steps on {t['devices']} device(s) in {t['seconds']:6.1f} s, "
             f"last loss {t['loss']:.4f}   {where}"

@@ -39,13 +39,15 @@ def shared_data_dir() -> Path:
 
 def smoke(tmp_path: Path, *overrides: str, own_data: bool = False, **popen) -> subprocess.CompletedProcess:
     """The smoke experiment with its run in tmp_path/run (or as overridden), on the shared smoke dataset
-    (:func:`shared_data_dir`), or with ``own_data`` on one built under tmp_path/data."""
+    (:func:`shared_data_dir`), or with ``own_data`` on one built under tmp_path/data. Each run trains its own Stage 1
+    (``stage1_reuse=false`` unless overridden): runs side by side in one tmp_path would otherwise share it."""
     data_dir = tmp_path / "data" if own_data else shared_data_dir()
     return beacon(
         "train",
         "experiment=smoke",
         f"paths.data_dir={data_dir}",
         f"hydra.run.dir={tmp_path / 'run'}",
+        "stage1_reuse=false",
         *overrides,
         **popen,
     )

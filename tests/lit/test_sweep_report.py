@@ -8,10 +8,15 @@ import json
 import shutil
 
 import pytest
+import torch
 
 from tests.lit.conftest import beacon, shared_data_dir
 
 pytestmark = pytest.mark.slow  # trains or runs entry points in child processes
+
+
+def _state(checkpoint) -> dict[str, torch.Tensor]:
+    return torch.load(checkpoint, weights_only=True, map_location="cpu")["state_dict"]
 
 
 def test_sweep_resume_and_report(tmp_path) -> None:
@@ -23,8 +28,23 @@ def test_sweep_resume_and_report(tmp_path) -> None:
         f"paths.data_dir={shared_data_dir()}",
         f"hydra.sweep.dir={sweep}",
     ]
-    beacon("train", *command)
+    first = beacon("train", *command).stdout
     assert {p.name for p in sweep.iterdir() if p.is_dir()} == {"smoke-none-s0", "smoke-no_gate-s0"}
+    # the two rows differ in Stage 2 only: the second job reuses the first's Stage 1 (beacon.lit.stage1_reuse)
+    assert first.count("stage1: reusing the finished Stage 1 of") == 1 and "steps reused from" in first
+    stage1 = {job: sweep / job / "stage1" for job in ("smoke-none-s0", "smoke-no_gate-s0")}
+    recipes = [json.loads((folder / "recipe.json").read_text()) for folder in stage1.values()]
+    assert recipes[0] == recipes[1]
+    weights = [_state(folder / "checkpoints" / "last.ckpt") for folder in stage1.values()]
+    assert weights[0].keys() == weights[1].keys() and all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    # and its metrics are those of the same job training its own Stage 1
+    alone = tmp_path / "alone"
+    options = ("experiment=smoke", "+ablation=no_gate", f"paths.data_dir={shared_data_dir()}", "stage1_reuse=false")
+    assert "reusing" not in beacon("train", *options, f"hydra.run.dir={alone}").stdout
+    reused = json.loads((sweep / "smoke-no_gate-s0" / "metrics.json").read_text())
+    trained = json.loads((alone / "metrics.json").read_text())
+    for block in ("val", "val_occluded", "by_family", "by_relation"):
+        assert reused[block] == trained[block], block
     assert beacon("train", *command).stdout.count("skipping") == 2
     beacon("report", f"dir={sweep}")
     results = json.loads((sweep / "results.json").read_text())

@@ -25,6 +25,7 @@ def _options() -> list[str]:
         "optim.stage1.max_steps=24",  # 3 epochs of the 8-batch smoke split: kills land mid-epoch, resumes cross epochs
         "optim.stage2.max_steps=12",
         "checkpoint.every_n_steps=5",
+        "stage1_reuse=false",  # the killed run trains its own Stage 1, not the reference's beside it
     ]
 
 
