@@ -39,8 +39,9 @@ def source_state() -> str | None:
     checkout has changes, ``+`` and 16 hex digits of the sha256 of ``git diff HEAD`` and of the files under
     :data:`SOURCE_FOLDERS` that git does not track yet (nor ignores). None when :func:`git_commit` is None."""
     commit = git_commit()
-    if commit is None or not commit.endswith("-dirty"):
-        return commit
+    if commit is None:
+        return None
+    commit = commit.removesuffix("-dirty")
     top = Path(__file__).parents[2]
     try:
         diff = subprocess.run(["git", "diff", "HEAD", "--binary"], capture_output=True, timeout=60, cwd=top).stdout
@@ -52,7 +53,10 @@ def source_state() -> str | None:
         ).stdout
     except (OSError, subprocess.SubprocessError):
         return None
+    names = sorted(n for n in untracked.split(b"\0") if n)
+    if not diff and not names:
+        return commit
     digest = hashlib.sha256(diff)
-    for name in sorted(n for n in untracked.split(b"\0") if n):
+    for name in names:
         digest.update(name + b"\0" + (top / name.decode()).read_bytes())
-    return f"{commit.removesuffix('-dirty')}+{digest.hexdigest()[:16]}"
+    return f"{commit}+{digest.hexdigest()[:16]}"
