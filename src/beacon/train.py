@@ -36,7 +36,7 @@ from beacon.data.datamodule import BeaconDataModule
 from beacon.lit.export import export
 from beacon.lit.heatmap_images import HeatmapImages
 from beacon.lit.resume import AtomicCheckpointIO, TrainingPosition
-from beacon.lit.stage1_reuse import adopt_stage1, finished_stage1_like, record_stage1, stage1_recipe
+from beacon.lit.stage1_reuse import adopt_stage1, finished_stage1_like, forget_stage1, record_stage1, stage1_recipe
 from beacon.lit.stages import STAGES
 from beacon.metrics.evaluation import evaluate, provenance, table
 from beacon.models.composed import check_composition
@@ -142,8 +142,10 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         if resume is not None and trainer.is_global_zero:
             print(f"{stage}: resuming from {last}")
         reused = None
-        if stage == "stage1" and recipe is not None and resume is None:
-            reused = finished_stage1_like(run_dir, recipe)
+        if stage == "stage1" and trainer.is_global_zero:
+            forget_stage1(run_dir)
+            if recipe is not None and resume is None:
+                reused = finished_stage1_like(run_dir, recipe)
             if reused is not None:
                 resume = str(adopt_stage1(reused, run_dir))
                 print(f"stage1: reusing the finished Stage 1 of {reused.parent} (the same recipe, stage1/recipe.json)")
@@ -172,7 +174,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
             export(module, run_dir / stage / "export")
         if stage == "stage1":
             vlm_state = module.vlm.state_dict()
-            if recipe is not None and not trainer.interrupted:
+            if recipe is not None and not trainer.interrupted and trainer.is_global_zero:
                 record_stage1(run_dir, recipe)
     metrics, result = evaluate(
         module.model,

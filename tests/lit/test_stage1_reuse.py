@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from beacon.config import compose
-from beacon.lit.stage1_reuse import adopt_stage1, finished_stage1_like, record_stage1, stage1_recipe
+from beacon.lit.stage1_reuse import adopt_stage1, finished_stage1_like, forget_stage1, record_stage1, stage1_recipe
 
 SOURCE = "0123abc"
 
@@ -75,6 +75,10 @@ def test_a_job_takes_the_first_finished_sibling_with_its_recipe_and_copies_its_c
     assert copied == run / "stage1" / "checkpoints" / "last.ckpt" and copied.read_bytes() == b"from b"
     assert not list(run.rglob("*.partial"))
     assert json.loads((tmp_path / "b-job" / "stage1" / "recipe.json").read_text()) == mine
+    # a Stage 1 about to train again is not taken meanwhile
+    forget_stage1(tmp_path / "b-job")
+    assert finished_stage1_like(run, mine) == (tmp_path / "c-job" / "stage1").resolve()
+    forget_stage1(tmp_path / "never-trained")  # nothing to forget
 
 
 @pytest.mark.parametrize("parent_exists", [True, False])

@@ -68,6 +68,12 @@ def stage1_recipe(cfg: DictConfig, source: str | None) -> dict[str, Any] | None:
     return recipe
 
 
+def forget_stage1(run_dir: Path) -> None:
+    """Unmark ``run_dir``'s Stage 1 before it trains again: its checkpoint is about to change, maybe with another
+    recipe (``stage1_reuse=false`` records none), and a sibling must not take it meanwhile."""
+    (run_dir / "stage1" / RECIPE_FILE).unlink(missing_ok=True)
+
+
 def record_stage1(run_dir: Path, recipe: dict[str, Any]) -> None:
     """Mark ``run_dir``'s Stage 1 as finished with ``recipe`` (written atomically, after its last checkpoint)."""
     path = run_dir / "stage1" / RECIPE_FILE
