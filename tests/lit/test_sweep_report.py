@@ -37,14 +37,9 @@ def test_sweep_resume_and_report(tmp_path) -> None:
     assert recipes[0] == recipes[1]
     weights = [_state(folder / "checkpoints" / "last.ckpt") for folder in stage1.values()]
     assert weights[0].keys() == weights[1].keys() and all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
-    # and its metrics are those of the same job training its own Stage 1
-    alone = tmp_path / "alone"
-    options = ("experiment=smoke", "+ablation=no_gate", f"paths.data_dir={shared_data_dir()}", "stage1_reuse=false")
-    assert "reusing" not in beacon("train", *options, f"hydra.run.dir={alone}").stdout
-    reused = json.loads((sweep / "smoke-no_gate-s0" / "metrics.json").read_text())
-    trained = json.loads((alone / "metrics.json").read_text())
-    for block in ("val", "val_occluded", "by_family", "by_relation"):
-        assert reused[block] == trained[block], block
+    # Those are the weights the job would have trained itself: one recipe trains to bitwise-equal weights
+    # (tests/reliability/test_same_seed.py), and restoring a finished Stage 1 gives the uninterrupted Stage 2
+    # (below, and tests/reliability/test_kill_and_resume.py).
     assert beacon("train", *command).stdout.count("skipping") == 2
     beacon("report", f"dir={sweep}")
     results = json.loads((sweep / "results.json").read_text())
