@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,7 +14,7 @@ ROOT = Path(__file__).parents[1]
 
 def _state(checkout: Path) -> str:
     code = "from beacon.provenance import source_state; print(source_state())"
-    env = {"PYTHONPATH": str(checkout / "src"), "PATH": "/usr/bin:/bin"}
+    env = {**os.environ, "PYTHONPATH": str(checkout / "src")}
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=checkout)
     assert result.returncode == 0, result.stderr
     return result.stdout.strip()

@@ -26,6 +26,7 @@ from beacon import findings, intervals
 from beacon.cli import output_dir
 from beacon.config import command
 from beacon.data.builder import WHERE_AND_HOW_FAST
+from beacon.lit.stage1_reuse import LOADER_SPEED_ONLY, TRAINER_DISPLAY_ONLY
 
 SUBSETS = ("val", "val_occluded")
 COLUMNS = ("geo_acc_mean", "euc_acc_mean", "sir", "geo_acc_snap_mean")
@@ -66,11 +67,9 @@ NOT_RECIPE = (
     "logger.",
     "checkpoint.",
     "train_images.",
-    "trainer.enable_progress_bar",
-    "trainer.log_every_n_steps",
+    *(f"trainer.{key}" for key in TRAINER_DISPLAY_ONLY),
     *(f"data.{key}" for key in WHERE_AND_HOW_FAST),
-    "data.loader.num_workers",
-    "data.loader.build_if_missing",
+    *(f"data.loader.{key}" for key in LOADER_SPEED_ONLY),
 )
 
 
