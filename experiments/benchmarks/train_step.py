@@ -10,6 +10,10 @@ the views encoded once per observation. Peak memory is the process's peak reside
     python experiments/benchmarks/train_step.py              # full, full_foundation, full_xattn, vlm_point_head
     python experiments/benchmarks/train_step.py --experiments full --repeats 3
     python experiments/benchmarks/train_step.py --write docs/benchmarks.md
+    python experiments/benchmarks/train_step.py --experiments full full@model.fusion.work_stride=2
+
+An experiment written ``NAME@KEY=VALUE,…`` is NAME with those config overrides; its ratio is against NAME's group-1
+step (a row without NAME's own group-1 row measures it too).
 """
 
 from __future__ import annotations
@@ -92,8 +96,14 @@ def _steps(step, optimiser, repeats: int) -> float:
     return statistics.median(times)
 
 
+def overrides_of(spec: str) -> list[str]:
+    """``NAME@KEY=VALUE,…`` (or ``NAME``) -> the compose overrides ``["experiment=NAME", "KEY=VALUE", …]``."""
+    name, _, rest = spec.partition("@")
+    return [f"experiment={name}", *(o for o in rest.split(",") if o)]
+
+
 def stage2(experiment: str, batch_size: int, group: int, repeats: int) -> dict:
-    cfg = compose([f"experiment={experiment}"])
+    cfg = compose(overrides_of(experiment))
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
     model = module.model.train()
@@ -141,7 +151,7 @@ def markdown(rows: list[dict], batch_size: int, repeats: int) -> str:
     reference = {(r["stage"], r["experiment"]): r["step_s"] for r in rows if r["group"] == 1}
     for row in rows:
         forward = [f"{row['forward'][c]:.3f}" if c in row["forward"] else "—" for c in COMPONENTS]
-        ratio = row["step_s"] / reference[row["stage"], row["experiment"]]
+        ratio = row["step_s"] / reference[row["stage"], row["experiment"].partition("@")[0]]
         lines.append(
             f"| {row['stage']} | {row['experiment']} | {row['group']} | {row['step_s']:.3f} | {ratio:.2f} | "
             + " | ".join(forward)
@@ -163,7 +173,8 @@ def main() -> None:
     torch.manual_seed(0)
     groups = (1, args.group)
     rows = [stage1(args.batch_size, g, args.repeats) for g in groups]
-    rows += [stage2(e, args.batch_size, g, args.repeats) for e in args.experiments for g in groups]
+    experiments = list(dict.fromkeys([*(e.partition("@")[0] for e in args.experiments), *args.experiments]))
+    rows += [stage2(e, args.batch_size, g, args.repeats) for e in experiments for g in groups]
     text = markdown(rows, args.batch_size, args.repeats)
     print(text)
     if args.write:

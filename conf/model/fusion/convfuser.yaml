@@ -6,3 +6,4 @@ fused_channels: 64
 start_size: 8
 nav_guess: false          # beyond the paper: a guess of the target's cell read off [NAV], for loss.guess_weight only
 guess_size: 32            # the guess's cells a side (must divide the grid size)
+work_stride: 1            # > 1: decode on a grid this many times coarser, logits upsampled to the label grid

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from beacon.geometry import BEVGrid
@@ -25,6 +26,12 @@ class ConvFuserDecoder(nn.Module):
     head: none in ``fusion=convfuser``, BEVFusion's SECOND + SECONDFPN in ``fusion=convfuser_second``.
     The head after it is BEVFusion's segmentation head shape. bev (B, C, G, G), nav (B, D) -> (B, G, G).
 
+    ``work_stride`` s > 1 runs the fuser, the backbone and the head on a grid s times coarser (G / s cells a side):
+    F_BEV average-pooled over s × s blocks, [NAV] projected to that grid, and the logits bilinearly upsampled back
+    to G × G (``align_corners=False``: each coarse value sits at its block's centre) — BEVFusion's segmentation head
+    likewise resamples its BEV input to the grid it decodes on (``BEVGridTransform``). The per-instruction
+    convolutions then cost about 1 / s² as much. s = 1 (the default) is the paper's decoder at the label grid.
+
     With ``nav_guess`` (beyond the paper, a training aid that leaves the forward map as it is): a linear map of the
     LayerNormed [NAV] state to one logit per cell of a ``guess_size`` grid and a softmax over them, returned as
     :class:`FusionOutput`'s ``guess`` for ``loss.guess_weight`` to supervise with the target, so that [NAV] gets a
@@ -46,8 +53,12 @@ class ConvFuserDecoder(nn.Module):
         guess_size: int = 32,
         grid_extent_m: float | None = None,
         grid_cell_m: float | None = None,
+        work_stride: int = 1,
     ) -> None:
         super().__init__()
+        if work_stride < 1 or grid_size % work_stride:
+            raise ValueError(f"work_stride {work_stride} must be a positive divisor of the grid size {grid_size}")
+        self.work_stride = work_stride
         self.guess_norm, self.guess = None, None
         if nav_guess:
             if grid_extent_m is None or grid_cell_m is None:
@@ -58,7 +69,7 @@ class ConvFuserDecoder(nn.Module):
             self.register_buffer("centres", cell_centres(grid, guess_size), persistent=False)
             self.guess_norm = nn.LayerNorm(nav_dim)
             self.guess = nn.Linear(nav_dim, guess_size * guess_size)
-        self.nav_to_bev = NavToBEV(nav_dim, grid_size, nav_channels, start_size)
+        self.nav_to_bev = NavToBEV(nav_dim, grid_size // work_stride, nav_channels, start_size)
         self.fuser = conv_bn_relu(bev_channels + nav_channels, fused_channels)
         self.backbone = nn.Identity() if backbone is None else backbone
         width = fused_channels if backbone is None else backbone.out_channels
@@ -67,8 +78,14 @@ class ConvFuserDecoder(nn.Module):
     def forward(
         self, bev: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
     ) -> torch.Tensor | FusionOutput:
+        stride = self.work_stride
+        if stride > 1:
+            bev = F.avg_pool2d(bev, stride)
         fused = self.fuser(torch.cat([bev, self.nav_to_bev(nav)], dim=1))
-        logits = self.decoder(self.backbone(fused))[:, 0]
+        logits = self.decoder(self.backbone(fused))
+        if stride > 1:
+            logits = F.interpolate(logits, scale_factor=stride, mode="bilinear", align_corners=False)
+        logits = logits[:, 0]
         if self.guess is None:
             return logits
         # float32 under autocast too: the distribution over the cells and the loss taken on it
