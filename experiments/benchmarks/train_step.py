@@ -7,7 +7,8 @@ observation, the per-sample path every batch took before observations were share
 ``group`` k — k instructions of each of B / k observations, as ``data.loader.observation_group=k`` draws them,
 the views encoded once per observation. Peak memory is the process's peak resident set size (CPU).
 
-    python experiments/benchmarks/train_step.py              # full, full_foundation, full_xattn, vlm_point_head
+    python experiments/benchmarks/train_step.py   # full (and at work_stride 2), full_foundation, full_xattn,
+                                                    # vlm_point_head
     python experiments/benchmarks/train_step.py --experiments full --repeats 3
     python experiments/benchmarks/train_step.py --write docs/benchmarks.md
     python experiments/benchmarks/train_step.py --experiments full full@model.fusion.work_stride=2
@@ -164,7 +165,11 @@ def markdown(rows: list[dict], batch_size: int, repeats: int) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--experiments", nargs="+", default=["full", "full_foundation", "full_xattn", "vlm_point_head"])
+    parser.add_argument(
+        "--experiments",
+        nargs="+",
+        default=["full", "full@model.fusion.work_stride=2", "full_foundation", "full_xattn", "vlm_point_head"],
+    )
     parser.add_argument("--batch-size", type=int, default=16)
     parser.add_argument("--group", type=int, default=4, help="instructions per observation of the shared rows")
     parser.add_argument("--repeats", type=int, default=5)

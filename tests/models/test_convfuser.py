@@ -68,3 +68,53 @@ def test_a_guess_without_its_grid_or_on_cells_that_do_not_divide_the_grid_is_ref
         ConvFuserDecoder(8, 16, GRID.size, nav_guess=True)
     with pytest.raises(ValueError, match="guess_size 24"):
         ConvFuserDecoder(8, 16, GRID.size, nav_guess=True, guess_size=24, grid_extent_m=6.4, grid_cell_m=0.2)
+
+
+def _naive_block_mean(x: torch.Tensor, s: int) -> torch.Tensor:
+    """(B, C, G, G) -> (B, C, G / s, G / s): the mean of each s × s block, by loops."""
+    b, c, g, _ = x.shape
+    out = x.new_zeros(b, c, g // s, g // s)
+    for i in range(g // s):
+        for j in range(g // s):
+            out[:, :, i, j] = x[:, :, s * i : s * i + s, s * j : s * j + s].mean(dim=(2, 3))
+    return out
+
+
+def _naive_bilinear_up(x: torch.Tensor, s: int) -> torch.Tensor:
+    """(B, n, n) -> (B, n s, n s): fine cell i's centre at coarse coordinate (i + 0.5) / s − 0.5, clamped to the
+    coarse centres, interpolated linearly along each axis from its two neighbours."""
+    n = x.shape[-1]
+
+    def weights(i: int) -> tuple[int, int, float]:
+        u = min(max((i + 0.5) / s - 0.5, 0.0), n - 1.0)
+        low = min(int(u), n - 2)
+        return low, low + 1, u - low
+
+    out = x.new_zeros(x.shape[0], n * s, n * s)
+    for i in range(n * s):
+        i0, i1, wi = weights(i)
+        for j in range(n * s):
+            j0, j1, wj = weights(j)
+            top = (1 - wj) * x[:, i0, j0] + wj * x[:, i0, j1]
+            bottom = (1 - wj) * x[:, i1, j0] + wj * x[:, i1, j1]
+            out[:, i, j] = (1 - wi) * top + wi * bottom
+    return out
+
+
+def test_a_work_stride_decodes_the_block_means_on_the_coarse_grid_and_upsamples_the_logits_bilinearly() -> None:
+    torch.manual_seed(0)
+    strided = ConvFuserDecoder(8, 16, GRID.size, work_stride=2).eval()
+    coarse = ConvFuserDecoder(8, 16, GRID.size // 2).eval()  # the paper's decoder built for a 32 × 32 grid
+    coarse.load_state_dict(strided.state_dict())  # the same parameters: the stride adds none
+    bev, nav, hidden, mask = _inputs()
+    with torch.no_grad():
+        logits = strided(bev, nav, hidden, mask)
+        expected = _naive_bilinear_up(coarse(_naive_block_mean(bev, 2), nav, hidden, mask), 2)
+    assert logits.shape == (2, GRID.size, GRID.size)
+    torch.testing.assert_close(logits, expected, atol=1e-5, rtol=1e-5)
+
+
+def test_a_work_stride_that_does_not_divide_the_grid_is_refused() -> None:
+    for stride in (0, 3):
+        with pytest.raises(ValueError, match=f"work_stride {stride}"):
+            ConvFuserDecoder(8, 16, GRID.size, work_stride=stride)
