@@ -9,7 +9,8 @@ prompt has exactly four view slots, so it always sees all four). Peak memory: th
 process during one step minus the resident size just before it (Linux ``VmHWM``, reset through
 ``/proc/self/clear_refs``; the free heap trimmed first), in the same process as the timing. Every point is measured
 twice: per sample (every sample its own observation, the reference) and shared (``--group`` instructions of each
-observation, the views encoded once per observation as ``data.loader.observation_group`` batches them).
+observation, the views encoded once per observation as ``data.loader.observation_group`` batches them) — and a
+third time shared with the decoder on a twice-coarser working grid (``model.fusion.work_stride=2``), the new path.
 
     python experiments/benchmarks/scaling.py                        # full sweep, prints markdown, writes plots
     python experiments/benchmarks/scaling.py --write docs/benchmarks.md
@@ -35,12 +36,21 @@ EXTENT_M = 6.4
 BASE = {"grid": 64, "image": 112, "views": 4}
 AXES = {"grid": [32, 64, 128, 256], "image": [56, 112, 224], "views": [1, 2, 4]}
 QUICK_AXES = {"grid": [32, 64], "image": [112], "views": [4]}
+PATHS = ("", "shared_", "coarse_")  # the column prefixes of the three measured paths
 X_LABEL = {"grid": "G (cells per side)", "image": "depth points per sample (V·H·W)", "views": "views V"}
 
 
-def build_model(grid_size: int, image_size: int) -> torch.nn.Module:
-    """The tiny preset's Stage-2 model on a G×G grid for image_size² views, in train mode."""
-    cfg = compose(["experiment=full", f"data.grid.cell_m={2 * EXTENT_M / grid_size}", f"data.image_size={image_size}"])
+def build_model(grid_size: int, image_size: int, work_stride: int = 1) -> torch.nn.Module:
+    """The tiny preset's Stage-2 model on a G×G grid for image_size² views, its decoder at ``work_stride``, in
+    train mode."""
+    cfg = compose(
+        [
+            "experiment=full",
+            f"data.grid.cell_m={2 * EXTENT_M / grid_size}",
+            f"data.image_size={image_size}",
+            f"model.fusion.work_stride={work_stride}",
+        ]
+    )
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     assert BEVGrid(grid["extent_m"], grid["cell_m"]).size == grid_size
     return Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2)).model.train()
@@ -97,24 +107,28 @@ def peak_mib(model: torch.nn.Module, fn) -> float:
 
 
 def run(axes: dict[str, list[int]], batch_size: int, group: int, repeats: int) -> list[dict]:
-    """One row per (axis, value): the point's G, image size, views, x (the axis quantity), seconds and MiB per sample
-    and shared."""
+    """One row per (axis, value): the point's G, image size, views, x (the axis quantity), seconds and MiB per sample,
+    shared, and shared at work_stride 2 (``coarse_``)."""
     points = [(axis, {**BASE, axis: value}) for axis, values in axes.items() for value in values]
-    results, built, model = {}, None, None
+    results, built, model, coarse_model = {}, None, None, None
     for _, p in sorted(points, key=lambda point: (point[1]["grid"], point[1]["image"])):
         key = (p["grid"], p["image"], p["views"])
         if key in results:
             continue
         if built != key[:2]:  # one model per grid and image size, points sorted so each is built once
             built, model = key[:2], build_model(p["grid"], p["image"])
+            coarse_model = build_model(p["grid"], p["image"], work_stride=2)
         batch = synthetic_batch(batch_size, p["image"], p["grid"])
         per_sample = lambda m=model, b=batch, v=p["views"]: step(m, b, v, 1)  # noqa: E731
         shared = lambda m=model, b=batch, v=p["views"]: step(m, b, v, group)  # noqa: E731
+        coarse = lambda m=coarse_model, b=batch, v=p["views"]: step(m, b, v, group)  # noqa: E731
         results[key] = dict(
             seconds=median_seconds(per_sample, repeats),
             mib=peak_mib(model, per_sample),
             shared_seconds=median_seconds(shared, repeats),
             shared_mib=peak_mib(model, shared),
+            coarse_seconds=median_seconds(coarse, repeats),
+            coarse_mib=peak_mib(coarse_model, coarse),
         )
         print(f"done G={key[0]} image={key[1]} views={key[2]}", flush=True)
     rows = []
@@ -149,8 +163,9 @@ def plot(rows: list[dict], axis: str, folder: Path) -> Path:
     figure, (left, right) = plt.subplots(1, 2, figsize=(9, 3.5))
     for ax, key, label in ((left, "seconds", "s / forward + backward"), (right, "mib", "peak memory (MiB)")):
         ax.loglog(x, [r[key] for r in rows], "o-", label=f"per sample (slope {growth(exponent(rows, key))})")
-        shared = f"shared_{key}"
-        ax.loglog(x, [r[shared] for r in rows], "s--", label=f"shared (slope {growth(exponent(rows, shared))})")
+        for variant, style, name in (("shared", "s--", "shared"), ("coarse", "^:", "shared, work_stride 2")):
+            column = f"{variant}_{key}"
+            ax.loglog(x, [r[column] for r in rows], style, label=f"{name} (slope {growth(exponent(rows, column))})")
         ax.set_xlabel(X_LABEL[axis])
         ax.set_ylabel(label)
         ax.legend(fontsize=8)
@@ -172,28 +187,31 @@ def markdown(rows: list[dict], batch_size: int, group: int, repeats: int, plots:
         "sees the four). Peak memory = peak resident set size during one step minus the resident size before it "
         "(Linux VmHWM reset through /proc/self/clear_refs), same process. `per sample`: every sample its own "
         f"observation (the reference); `shared`: {group} instructions of each observation, the views encoded once; "
-        "`ratio` = shared / per-sample time.",
+        "`coarse`: shared, with the decoder on a twice-coarser working grid (`model.fusion.work_stride=2`); "
+        "`ratio` = that path's time / the per-sample time.",
         "",
         "| axis | G | image | views | depth points / sample | s / step per sample | s / step shared | ratio | "
-        "peak MiB per sample | peak MiB shared |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "s / step coarse | ratio | peak MiB per sample | peak MiB shared | peak MiB coarse |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r['axis']} | {r['grid']} | {r['image']}² | {r['views']} | {r['views'] * r['image'] ** 2} | "
             f"{r['seconds']:.3f} | {r['shared_seconds']:.3f} | {r['shared_seconds'] / r['seconds']:.2f} | "
-            f"{r['mib']:.0f} | {r['shared_mib']:.0f} |"
+            f"{r['coarse_seconds']:.3f} | {r['coarse_seconds'] / r['seconds']:.2f} | "
+            f"{r['mib']:.0f} | {r['shared_mib']:.0f} | {r['coarse_mib']:.0f} |"
         )
     lines += [
         "",
-        "| axis | against | time exponent per sample | shared | memory exponent per sample | shared |",
-        "|---|---|---|---|---|---|",
+        "| axis | against | time exponent per sample | shared | coarse | memory exponent per sample | shared | "
+        "coarse |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for axis in dict.fromkeys(r["axis"] for r in rows):
         selected = [r for r in rows if r["axis"] == axis]
         lines.append(
             f"| {axis} | {X_LABEL[axis]} | "
-            + " | ".join(growth(exponent(selected, k)) for k in ("seconds", "shared_seconds", "mib", "shared_mib"))
+            + " | ".join(growth(exponent(selected, f"{path}{k}")) for k in ("seconds", "mib") for path in PATHS)
             + " |"
         )
     if plots:
