@@ -1,15 +1,17 @@
 """Train-step benchmark: seconds per Stage-1 and Stage-2 optimiser step, with the forward time of each component
 (VLM, free-space cue, image branch, geometry branch, gate, fusion / head, loss) and peak memory.
 
-One real batch from the embedded dataset's train split; AdamW as in training; medians of ``--repeats`` steps after
-one warm-up. Each row is measured twice on batches of the same size: ``group`` 1 — every sample its own
-observation, the per-sample path every batch took before observations were shared (the reference) — and
-``group`` k — k instructions of each of B / k observations, as ``data.loader.observation_group=k`` draws them,
-the views encoded once per observation. Peak memory is the process's peak resident set size (CPU).
+One real batch from the embedded dataset's train split; AdamW as in training. Every row's model is built first;
+after one warm-up step each, the rows take ``--repeats`` steps in turn for ``--rounds`` rounds (a machine whose
+speed drifts slows every row alike), and each row's median step is reported. Each experiment is measured twice on
+batches of the same size: ``group`` 1 — every sample its own observation, the per-sample path every batch took
+before observations were shared (the reference) — and ``group`` k — k instructions of each of B / k observations,
+as ``data.loader.observation_group=k`` draws them, the views encoded once per observation. Peak memory is the
+process's peak resident set size (CPU).
 
     python experiments/benchmarks/train_step.py   # full (and at work_stride 2), full_foundation, full_xattn,
                                                     # vlm_point_head
-    python experiments/benchmarks/train_step.py --experiments full --repeats 3
+    python experiments/benchmarks/train_step.py --experiments full --rounds 2
     python experiments/benchmarks/train_step.py --write docs/benchmarks.md
     python experiments/benchmarks/train_step.py --experiments full full@model.fusion.work_stride=2
 
@@ -24,7 +26,9 @@ import resource
 import statistics
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
@@ -85,25 +89,47 @@ def _batch(cfg, batch_size: int, group: int) -> dict:
     return collate([split[starts[k] + j] for k in observations for j in range(group)])
 
 
-def _steps(step, optimiser, repeats: int) -> float:
-    times = []
-    for k in range(repeats + 1):
-        start = time.perf_counter()
-        optimiser.zero_grad(set_to_none=True)
-        step().backward()
-        optimiser.step()
-        if k:  # the first is the warm-up
-            times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
 def overrides_of(spec: str) -> list[str]:
     """``NAME@KEY=VALUE,…`` (or ``NAME``) -> the compose overrides ``["experiment=NAME", "KEY=VALUE", …]``."""
     name, _, rest = spec.partition("@")
     return [f"experiment={name}", *(o for o in rest.split(",") if o)]
 
 
-def stage2(experiment: str, batch_size: int, group: int, repeats: int) -> dict:
+@dataclass
+class Row:
+    """One measured row: its labels, one optimiser step (forward, backward, AdamW) and its timings."""
+
+    stage: str
+    experiment: str
+    group: int
+    loss: Callable[[], torch.Tensor]
+    optimiser: torch.optim.Optimizer
+    timer: ForwardTimer
+    times: list[float] = field(default_factory=list)
+    steps: int = 0
+
+    def step(self) -> float:
+        with self.timer.freespace():
+            start = time.perf_counter()
+            self.optimiser.zero_grad(set_to_none=True)
+            self.loss().backward()
+            self.optimiser.step()
+            seconds = time.perf_counter() - start
+        self.steps += 1
+        return seconds
+
+    def result(self) -> dict:
+        forward = {k: v / self.steps for k, v in self.timer.seconds.items()}
+        return {
+            "stage": self.stage,
+            "experiment": self.experiment,
+            "group": self.group,
+            "step_s": statistics.median(self.times),
+            "forward": forward,
+        }
+
+
+def stage2(experiment: str, batch_size: int, group: int) -> Row:
     cfg = compose(overrides_of(experiment))
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     module = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2))
@@ -114,13 +140,10 @@ def stage2(experiment: str, batch_size: int, group: int, repeats: int) -> dict:
         timer.attach(name, parts[name])
     batch = _batch(cfg, batch_size, group)
     optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
-    with timer.freespace():
-        seconds = _steps(lambda: model.loss(model(batch).head, batch), optimiser, repeats)
-    forward = {k: v / (repeats + 1) for k, v in timer.seconds.items()}
-    return {"stage": "stage2", "experiment": experiment, "group": group, "step_s": seconds, "forward": forward}
+    return Row("stage2", experiment, group, lambda: model.loss(model(batch).head, batch), optimiser, timer)
 
 
-def stage1(batch_size: int, group: int, repeats: int) -> dict:
+def stage1(batch_size: int, group: int) -> Row:
     cfg = compose(["experiment=full"])
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     module = Stage1Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage1)).train()
@@ -128,18 +151,29 @@ def stage1(batch_size: int, group: int, repeats: int) -> dict:
     timer.attach("vlm", module.vlm)
     batch = _batch(cfg, batch_size, group)
     optimiser = torch.optim.AdamW(module.parameters(), lr=1e-4)
-    seconds = _steps(lambda: module.loss(module.vlm(batch, answers=batch["stage1_answer"]), batch), optimiser, repeats)
-    forward = {k: v / (repeats + 1) for k, v in timer.seconds.items()}
-    return {"stage": "stage1", "experiment": "full", "group": group, "step_s": seconds, "forward": forward}
+    loss = lambda: module.loss(module.vlm(batch, answers=batch["stage1_answer"]), batch)  # noqa: E731
+    return Row("stage1", "full", group, loss, optimiser, timer)
 
 
-def markdown(rows: list[dict], batch_size: int, repeats: int) -> str:
+def measure(rows: list[Row], rounds: int, repeats: int) -> list[dict]:
+    """One warm-up step per row, then ``rounds`` rounds in which every row takes ``repeats`` timed steps in turn,
+    so that a machine whose speed drifts during the run slows every row alike."""
+    for row in rows:
+        row.step()
+    for _ in range(rounds):
+        for row in rows:
+            row.times += [row.step() for _ in range(repeats)]
+    return [row.result() for row in rows]
+
+
+def markdown(rows: list[dict], batch_size: int, rounds: int, repeats: int) -> str:
     lines = [
         "### Train step",
         "",
         machine_description(),
         "",
-        f"Median of {repeats} optimiser steps (forward + backward + AdamW) on one real batch of {batch_size} from "
+        f"Median of {rounds} alternating rounds × {repeats} optimiser steps (forward + backward + AdamW) per row, "
+        f"every row taking its steps in turn in each round, on one real batch of {batch_size} from "
         "the train split; the forward time of each component is the mean per step (`head` includes the fusion "
         "decoder, `gate` excludes the branches). `group` 1: every sample its own observation (the per-sample "
         "reference); `group` k: k instructions of each of B / k observations, the views encoded once each. "
@@ -172,15 +206,17 @@ def main() -> None:
     )
     parser.add_argument("--batch-size", type=int, default=16)
     parser.add_argument("--group", type=int, default=4, help="instructions per observation of the shared rows")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=2, help="steps per row in each round")
     parser.add_argument("--write", help="markdown file whose train_step section is replaced")
     args = parser.parse_args()
     torch.manual_seed(0)
     groups = (1, args.group)
-    rows = [stage1(args.batch_size, g, args.repeats) for g in groups]
     experiments = list(dict.fromkeys([*(e.partition("@")[0] for e in args.experiments), *args.experiments]))
-    rows += [stage2(e, args.batch_size, g, args.repeats) for e in experiments for g in groups]
-    text = markdown(rows, args.batch_size, args.repeats)
+    rows = [stage1(args.batch_size, g) for g in groups]
+    rows += [stage2(e, args.batch_size, g) for e in experiments for g in groups]
+    results = measure(rows, args.rounds, args.repeats)
+    text = markdown(results, args.batch_size, args.rounds, args.repeats)
     print(text)
     if args.write:
         write_section(args.write, "train_step", text)
