@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from benchmark_report import compose, machine_description, median_seconds, write_section
+from benchmark_report import REPO_ROOT, compose, machine_description, median_seconds, write_section
 from omegaconf import OmegaConf
 
 from beacon.geometry import BEVGrid, rig
@@ -215,7 +215,8 @@ def markdown(rows: list[dict], batch_size: int, group: int, repeats: int, plots:
             + " |"
         )
     if plots:
-        lines += ["", "Plots: " + ", ".join(f"`{p}`" for p in plots) + "."]
+        shown = [p.resolve().relative_to(REPO_ROOT) if p.resolve().is_relative_to(REPO_ROOT) else p for p in plots]
+        lines += ["", "Plots: " + ", ".join(f"`{p}`" for p in shown) + "."]
     return "\n".join(lines)
 
 
@@ -224,7 +225,9 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, help="default: the tiny preset's Stage-2 batch size")
     parser.add_argument("--group", type=int, default=4, help="instructions per observation of the shared path")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--images", default="docs/images", help="folder for the scaling_<axis>.png plots")
+    parser.add_argument(
+        "--images", default=str(REPO_ROOT / "docs" / "images"), help="folder for the scaling_<axis>.png plots"
+    )
     parser.add_argument("--quick", action="store_true", help="G in {32, 64}, 112² and 4 views only, 1 repeat")
     parser.add_argument("--write", help="markdown file whose scaling section is replaced with the results")
     args = parser.parse_args()
