@@ -65,3 +65,33 @@ def test_shared_views_give_the_per_sample_outputs_and_gradients(shared_batch, ex
             assert shared_grads[name] is None, name
         else:
             torch.testing.assert_close(shared_grads[name], grad, rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_the_language_model_runs_the_prompts_common_prefix_once_per_observation(shared_batch) -> None:
+    """Stage 1's prompt (views, instruction, answer): the prefix runs on the four observations, the rest on the
+    seven prompts, and the states, the answer's logits and every gradient equal the prompts run one by one."""
+    vlm = build_model(compose(["experiment=full"]).model, GRID).vlm.eval()  # no dropout
+    lengths: list[tuple[int, int]] = []
+    vlm.model.model.language_model.register_forward_hook(
+        lambda _m, _i, kwargs, _o: lengths.append(tuple(kwargs["inputs_embeds"].shape[:2])), with_kwargs=True
+    )
+    answers = [f"({k}.5, -{k}.0)" for k in range(7)]  # different lengths, as Stage 1's answers have
+    runs = []
+    for batch in (shared_batch, _per_sample(shared_batch)):
+        vlm.zero_grad(set_to_none=True)
+        out = vlm(batch, answers=answers)
+        answer = out.labels != -100
+        (out.logits[answer].logsumexp(-1).sum() + out.nav.square().sum()).backward()
+        real = vlm.tokenize(batch["instruction"], answers)["attention_mask"].bool()
+        runs.append((out, answer, real, {n: p.grad for n, p in vlm.named_parameters() if p.grad is not None}))
+    prefix, total = len(vlm._prefix), runs[1][0].hidden.shape[1]
+    assert lengths == [(4, prefix), (7, total - prefix), (7, total)]
+    (shared, answer, real, shared_grads), (alone, answer_alone, real_alone, grads) = runs
+    assert torch.equal(answer, answer_alone) and torch.equal(real, real_alone)
+    torch.testing.assert_close(shared.nav, alone.nav, rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(shared.hidden[real], alone.hidden[real], rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(shared.logits[answer], alone.logits[answer], rtol=1e-5, atol=1e-5)
+    assert shared_grads.keys() == grads.keys() and any("lora_" in n for n in grads)
+    for name, grad in grads.items():
+        scale = grad.abs().max().item()  # the two sum in different orders: relative to the gradient's size
+        torch.testing.assert_close(shared_grads[name], grad, rtol=1e-4, atol=1e-5 * scale + 1e-8, msg=name)

@@ -1,11 +1,13 @@
 """Samples of a batch that share an observation (several instructions about the same views): the parts of the model
-that read only the views — the BEV encoder, the VLM's image tokens — run once per observation.
+that read only the views — the BEV encoder, the VLM's image tokens, and the language model on the prompt's common
+prefix (the views come first and the attention is causal) — run once per observation.
 
 ``batch["observation"]`` (B,) int64 is equal for the samples of one observation (``beacon.data.datamodule.collate``
 numbers them; a label, not a position, so a sub-batch keeps it valid). Running a module on the first samples alone and
 indexing its output back to (B, …) gives every sample the output it would get alone; gradients of the shared rows
 add up over their instructions, exactly as the per-sample forward's would. In training, batch norm then takes its
-statistics over the distinct observations rather than over their repeats.
+statistics over the distinct observations rather than over their repeats, and dropout inside the shared prefix
+draws one mask per observation.
 """
 
 from __future__ import annotations

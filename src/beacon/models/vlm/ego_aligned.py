@@ -5,7 +5,9 @@ Prompt, per sample (image tokens replace ``<IMG_CONTEXT>`` placeholders, as in I
     <s> front <IMG>×n left <IMG>×n back <IMG>×n right <IMG>×n instruction : {words} [NAV] ({answer} </s>)
 
 The answer part is present in Stage 1 only, where the language-modelling loss is taken on it alone. F_NAV is the
-final hidden state at the [NAV] position, found by its token id, so padding cannot shift it.
+final hidden state at the [NAV] position, found by its token id, so padding cannot shift it. The prompts of one
+observation share everything before the instruction's words, which the language model runs once for them
+(``_shared_prefix_hidden``).
 
 Vision path (transformers' native modules by name): ``vision_tower`` → drop CLS → **+ E3D(patch xyz)** on the
 patch grid → ``pixel_shuffle`` → ``multi_modal_projector``. The 3D position encoding is added after the vision
@@ -19,6 +21,7 @@ import warnings
 
 import torch
 from torch import nn
+from transformers import DynamicCache
 
 from beacon.geometry import VIEW_NAMES
 from beacon.models.kinds import VLMOutput
@@ -233,15 +236,47 @@ class EgoAlignedVLM(nn.Module):
         image_slots = (input_ids == self.image_token_id)[..., None]
         return embeddings.masked_scatter(image_slots, images.to(embeddings.dtype))
 
+    def _shared_prefix_hidden(
+        self, embeddings: torch.Tensor, attention_mask: torch.Tensor, first: torch.Tensor, inverse: torch.Tensor
+    ) -> torch.Tensor:
+        """The language model's final hidden states (B, T, D) of prompts whose common prefix (the views and
+        "instruction :", the same ids in every prompt) is run once per distinct observation.
+
+        The attention is causal and the prefix comes first, so its states do not depend on the instruction: the
+        prefix runs on the U observations (``first`` (U,)), its keys and values are handed to each of their
+        instructions (``inverse`` (B,)), and the rest of every prompt attends to them from its own positions.
+        The states equal those of the whole prompts run one by one (tests/models/test_observations.py), and
+        gradients through the shared prefix add up over its instructions; in training, dropout inside the prefix
+        draws one mask per observation.
+        """
+        language_model = self.model.model.language_model
+        prefix = len(self._prefix)
+        cache = DynamicCache(config=language_model.config)
+        head = language_model(inputs_embeds=embeddings[first, :prefix], cache=cache, use_cache=True).last_hidden_state
+        cache.batch_select_indices(inverse)
+        positions = torch.arange(prefix, embeddings.shape[1], device=embeddings.device)[None]
+        tail = language_model(
+            inputs_embeds=embeddings[:, prefix:],
+            attention_mask=attention_mask,
+            cache=cache,
+            position_ids=positions,
+            use_cache=True,
+        ).last_hidden_state
+        return torch.cat([head[inverse], tail], dim=1)
+
     def forward(self, batch: dict, with_logits: bool = False, answers: list[str] | None = None) -> VLMOutput:
         """VLM output for a batch (the layout of docs/geometry.md, with ``instruction`` strings); with ``answers`` the
         prompt ends in the answer and the output carries ``labels`` for the language-modelling loss."""
         device = batch["depth"].device
         tokens = {k: v.to(device) for k, v in self.tokenize(batch["instruction"], answers).items()}
         embeddings = self.embed(batch, tokens["input_ids"])
-        hidden = self.model.model.language_model(
-            inputs_embeds=embeddings, attention_mask=tokens["attention_mask"]
-        ).last_hidden_state
+        shared = distinct_observations(batch)
+        if shared is None:
+            hidden = self.model.model.language_model(
+                inputs_embeds=embeddings, attention_mask=tokens["attention_mask"]
+            ).last_hidden_state
+        else:
+            hidden = self._shared_prefix_hidden(embeddings, tokens["attention_mask"], *shared)
         nav_rows, nav_cols = (tokens["input_ids"] == self.nav_token_id).nonzero(as_tuple=True)
         if nav_rows.numel() != hidden.shape[0] or not torch.equal(
             nav_rows, torch.arange(hidden.shape[0], device=device)
