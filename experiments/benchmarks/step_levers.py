@@ -1,6 +1,8 @@
 """Stage-2 step levers that leave the model as it is: channels-last 2-D convolutions, ``torch.compile`` on CPU and
 bf16 autocast (what ``trainer.precision=bf16-mixed`` does), each against the eager float32 step in the same run
-(issue 22 asks for them to be reported, winning or not).
+(issue 22 asks for them to be reported, winning or not); and ``whole_prompts``, the reference for the language
+model's shared prefix: each prompt run whole through the language model, as every step did before the prompts of
+an observation shared their prefix (docs/architecture.md), so its ratio above 1 is what the sharing saves.
 
 ``experiment=full`` (or ``--experiment``) at batch 16, four instructions of each of four observations
 (``observation_group=4``), AdamW as in training. Each lever gets its own model built from the same seed; the sides
@@ -29,7 +31,7 @@ from train_step import _batch
 
 from beacon.lit.stages import Stage2Module
 
-LEVERS = ("eager", "channels_last", "compile_head", "bf16_autocast")
+LEVERS = ("eager", "channels_last", "compile_head", "bf16_autocast", "whole_prompts")
 
 
 def build(lever: str, cfg, batch: dict):
@@ -42,6 +44,13 @@ def build(lever: str, cfg, batch: dict):
             conv.to(memory_format=torch.channels_last)
     elif lever == "compile_head":
         model.head = torch.compile(model.head)
+    elif lever == "whole_prompts":
+        language_model = model.vlm.model.model.language_model
+
+        def whole(embeddings, attention_mask, _first, _inverse):
+            return language_model(inputs_embeds=embeddings, attention_mask=attention_mask).last_hidden_state
+
+        model.vlm._shared_prefix_hidden = whole
     optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
 
     autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=lever == "bf16_autocast")

@@ -95,3 +95,20 @@ def test_the_language_model_runs_the_prompts_common_prefix_once_per_observation(
     for name, grad in grads.items():
         scale = grad.abs().max().item()  # the two sum in different orders: relative to the gradient's size
         torch.testing.assert_close(shared_grads[name], grad, rtol=1e-4, atol=1e-5 * scale + 1e-8, msg=name)
+
+
+def test_with_gradient_checkpointing_the_prompts_run_whole_and_still_agree(shared_batch) -> None:
+    """Checkpointing drops the language model's cache in training: the shared prefix must not be used then (the
+    rest of each prompt would see none of it). Train mode with dropout off, so both sides are deterministic."""
+    vlm = build_model(compose(["experiment=full"]).model, GRID).vlm.train()
+    for module in vlm.modules():
+        if isinstance(module, torch.nn.Dropout):
+            module.p = 0.0
+    vlm.model.model.language_model.gradient_checkpointing_enable()
+    lengths: list[int] = []
+    vlm.model.model.language_model.register_forward_hook(
+        lambda _m, _i, kwargs, _o: lengths.append(kwargs["inputs_embeds"].shape[0]), with_kwargs=True
+    )
+    shared, alone = vlm(shared_batch).nav, vlm(_per_sample(shared_batch)).nav
+    assert lengths == [7, 7], "each prompt ran whole"
+    torch.testing.assert_close(shared, alone, rtol=1e-5, atol=1e-5)

@@ -253,6 +253,8 @@ class EgoAlignedVLM(nn.Module):
         prefix = len(self._prefix)
         cache = DynamicCache(config=language_model.config)
         head = language_model(inputs_embeds=embeddings[first, :prefix], cache=cache, use_cache=True).last_hidden_state
+        if cache.get_seq_length() != prefix:
+            raise RuntimeError(f"the language model cached {cache.get_seq_length()} of the prefix's {prefix} positions")
         cache.batch_select_indices(inverse)
         positions = torch.arange(prefix, embeddings.shape[1], device=embeddings.device)[None]
         tail = language_model(
@@ -271,7 +273,8 @@ class EgoAlignedVLM(nn.Module):
         tokens = {k: v.to(device) for k, v in self.tokenize(batch["instruction"], answers).items()}
         embeddings = self.embed(batch, tokens["input_ids"])
         shared = distinct_observations(batch)
-        if shared is None:
+        # Gradient checkpointing drops a cache in training, so the prefix's keys and values could not be handed on.
+        if shared is None or self.model.model.language_model.is_gradient_checkpointing:
             hidden = self.model.model.language_model(
                 inputs_embeds=embeddings, attention_mask=tokens["attention_mask"]
             ).last_hidden_state
