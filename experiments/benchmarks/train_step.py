@@ -9,8 +9,8 @@ before observations were shared (the reference) — and ``group`` k — k instru
 as ``data.loader.observation_group=k`` draws them, the views encoded once per observation. Peak memory is the
 process's peak resident set size (CPU).
 
-    python experiments/benchmarks/train_step.py   # full (and at work_stride 2), full_foundation, full_xattn,
-                                                    # vlm_point_head
+    python experiments/benchmarks/train_step.py   # full (and at work_stride 2, narrow and wide), full_foundation,
+                                                    # full_xattn, vlm_point_head, full_guess_image_foundation
     python experiments/benchmarks/train_step.py --experiments full --rounds 2
     python experiments/benchmarks/train_step.py --write docs/benchmarks.md
     python experiments/benchmarks/train_step.py --experiments full full@model.fusion.work_stride=2
@@ -202,7 +202,15 @@ def main() -> None:
     parser.add_argument(
         "--experiments",
         nargs="+",
-        default=["full", "full@model.fusion.work_stride=2", "full_foundation", "full_xattn", "vlm_point_head"],
+        default=[
+            "full",
+            "full@model.fusion.work_stride=2",
+            "full@model.fusion.work_stride=2,model.fusion.fused_channels=128,model.fusion.nav_channels=64",
+            "full_foundation",
+            "full_xattn",
+            "vlm_point_head",
+            "full_guess_image_foundation",
+        ],
     )
     parser.add_argument("--batch-size", type=int, default=16)
     parser.add_argument("--group", type=int, default=4, help="instructions per observation of the shared rows")

@@ -61,3 +61,20 @@ def test_frozen_encoder_gets_no_gradient_and_stays_in_eval(tmp_path) -> None:
 def test_no_weights_is_random_and_says_so() -> None:
     with pytest.warns(UserWarning, match="RANDOMLY INITIALISED"):
         TimmImageBranch(1.6, 0.2, ARCH, out_indices=(1, 2), encoder_channels=8)
+
+
+def test_frozen_encoder_runs_channels_last_with_the_saved_encoders_features(tmp_path) -> None:
+    """The frozen encoder is held channels-last (a faster forward on CPU); its features equal the saved encoder's run
+    in the default layout, and a trained encoder keeps that layout."""
+    encoder, path = _saved(tmp_path)
+    frozen, trained = _branch(path), _branch(path, freeze=False)
+    weight = next(p for p in frozen.encoder.parameters() if p.dim() == 4)
+    assert weight.is_contiguous(memory_format=torch.channels_last) and not weight.is_contiguous()
+    assert all(p.is_contiguous() for p in trained.encoder.parameters())
+    rgb = torch.rand(8, 3, 32, 32)
+    with torch.no_grad():
+        expected = encoder.eval()(rgb)
+        images = rgb.contiguous(memory_format=torch.channels_last)
+        features = frozen.run_pretrained(frozen.encoder, images)
+    scale = expected.abs().max().item()  # random weights: large activations, compared relative to their size
+    torch.testing.assert_close(features, expected, rtol=1e-3, atol=1e-5 * scale)

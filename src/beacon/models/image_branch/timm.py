@@ -118,6 +118,8 @@ class TimmImageBranch(PretrainedImageBranch):
         else:
             load_encoder_weights(self.encoder, weights)
         self.freeze_pretrained(freeze)
+        if freeze:  # it only runs forward, where channels-last convolutions are faster on CPU (docs/benchmarks.md)
+            self.encoder.to(memory_format=torch.channels_last)
         self.project = nn.Conv2d(encoder_channels, out_channels, 1)
 
     def forward(
@@ -127,5 +129,8 @@ class TimmImageBranch(PretrainedImageBranch):
         stride = self.encoder.stride
         if height % stride or width % stride:
             raise ValueError(f"image size {height}×{width} must be a multiple of the encoder's stride {stride}")
-        features = self.project(self.run_pretrained(self.encoder, rgb.flatten(0, 1)))
+        images = rgb.flatten(0, 1)
+        if self.freeze:
+            images = images.contiguous(memory_format=torch.channels_last)
+        features = self.project(self.run_pretrained(self.encoder, images).contiguous())
         return lift_to_bev(features, depth, intrinsics, cam_to_agent, self.grid, self.z_range, self.scatter_backend)
