@@ -2,7 +2,10 @@
 bf16 autocast (what ``trainer.precision=bf16-mixed`` does), each against the eager float32 step in the same run
 (issue 22 asks for them to be reported, winning or not); and ``whole_prompts``, the reference for the language
 model's shared prefix: each prompt run whole through the language model, as every step did before the prompts of
-an observation shared their prefix (docs/architecture.md), so its ratio above 1 is what the sharing saves.
+an observation shared their prefix (docs/architecture.md), so its ratio above 1 is what the sharing saves. The
+frozen image encoder's feature cache (``image_branch=timm``'s ``feature_cache_mb``) is off on every side but
+``feature_cache_warm``, where every step after the first finds the batch's views cached: the step of a training
+epoch after the first, when the cache holds the split's views.
 
 ``experiment=full`` (or ``--experiment``) at batch 16, four instructions of each of four observations
 (``observation_group=4``), AdamW as in training. Each lever gets its own model built from the same seed; the sides
@@ -31,7 +34,7 @@ from train_step import _batch
 
 from beacon.lit.stages import Stage2Module
 
-LEVERS = ("eager", "channels_last", "compile_head", "bf16_autocast", "whole_prompts")
+LEVERS = ("eager", "channels_last", "compile_head", "bf16_autocast", "whole_prompts", "feature_cache_warm")
 
 
 def build(lever: str, cfg, batch: dict):
@@ -39,6 +42,9 @@ def build(lever: str, cfg, batch: dict):
     torch.manual_seed(0)
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     model = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2)).model.train()
+    image_branch = model.components()["image_branch"]
+    if lever != "feature_cache_warm" and getattr(image_branch, "feature_cache", None) is not None:
+        image_branch.feature_cache = None  # one batch over and over: a cache would hit on every step
     if lever == "channels_last":  # the 2-D convolutions' weights (the 3-D ones have no channels-last of rank 4)
         for conv in (m for m in model.modules() if isinstance(m, torch.nn.Conv2d)):
             conv.to(memory_format=torch.channels_last)

@@ -136,6 +136,8 @@ def stage2(experiment: str, batch_size: int, group: int) -> Row:
     model = module.model.train()
     timer = ForwardTimer()
     parts = model.components()
+    if getattr(parts["image_branch"], "feature_cache", None) is not None:
+        parts["image_branch"].feature_cache = None  # one batch over and over: a cache would hit on every step
     for name in ("vlm", "image_branch", "geometry_branch", "gate", "head", "loss"):
         timer.attach(name, parts[name])
     batch = _batch(cfg, batch_size, group)

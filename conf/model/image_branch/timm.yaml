@@ -13,4 +13,7 @@ out_channels: 32
 freeze: true         # the paper's setting for its pretrained image encoder (DINOv2)
 z_min: -0.1          # lifted points outside [z_min, z_max] metres above the floor are dropped
 z_max: 2.0
+# A frozen encoder's features of recently seen views kept across steps (CPU only; forgotten when weights load): each
+# view is encoded once, not once per visit. The default train split's views take about 2.5 GB. 0 turns it off.
+feature_cache_mb: 3072
 # scatter_backend: filled in by the model builder from model/scatter (one backend for the whole model).

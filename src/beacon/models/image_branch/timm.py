@@ -102,6 +102,7 @@ class TimmImageBranch(PretrainedImageBranch):
         z_min: float = -0.1,
         z_max: float = 2.0,
         scatter_backend: str = "torch",
+        feature_cache_mb: float = 0.0,
     ) -> None:
         super().__init__()
         if not z_max > z_min:
@@ -120,7 +121,15 @@ class TimmImageBranch(PretrainedImageBranch):
         self.freeze_pretrained(freeze)
         if freeze:  # it only runs forward, where channels-last convolutions are faster on CPU (docs/benchmarks.md)
             self.encoder.to(memory_format=torch.channels_last)
+        self.cache_features(feature_cache_mb)
         self.project = nn.Conv2d(encoder_channels, out_channels, 1)
+
+    def _encode(self, images: torch.Tensor) -> torch.Tensor:
+        """images (N, 3, H, W) -> the encoder's features (N, encoder_channels, H / stride, W / stride), run
+        channels-last when the encoder is frozen (it is held so)."""
+        if self.freeze:
+            images = images.contiguous(memory_format=torch.channels_last)
+        return self.encoder(images).contiguous()
 
     def forward(
         self, rgb: torch.Tensor, depth: torch.Tensor, intrinsics: torch.Tensor, cam_to_agent: torch.Tensor
@@ -129,8 +138,5 @@ class TimmImageBranch(PretrainedImageBranch):
         stride = self.encoder.stride
         if height % stride or width % stride:
             raise ValueError(f"image size {height}×{width} must be a multiple of the encoder's stride {stride}")
-        images = rgb.flatten(0, 1)
-        if self.freeze:
-            images = images.contiguous(memory_format=torch.channels_last)
-        features = self.project(self.run_pretrained(self.encoder, images).contiguous())
+        features = self.project(self.run_pretrained(self._encode, rgb.flatten(0, 1)))
         return lift_to_bev(features, depth, intrinsics, cam_to_agent, self.grid, self.z_range, self.scatter_backend)
