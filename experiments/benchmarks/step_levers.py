@@ -30,7 +30,7 @@ import time
 import torch
 from benchmark_report import compose, machine_description, write_section
 from omegaconf import OmegaConf
-from train_step import _batch
+from train_step import _batch, without_feature_cache
 
 from beacon.lit.stages import Stage2Module
 
@@ -42,21 +42,17 @@ def build(lever: str, cfg, batch: dict):
     torch.manual_seed(0)
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
     model = Stage2Module(OmegaConf.to_container(cfg.model, resolve=True), grid, dict(cfg.optim.stage2)).model.train()
-    image_branch = model.components()["image_branch"]
-    if lever != "feature_cache_warm" and getattr(image_branch, "feature_cache", None) is not None:
-        image_branch.feature_cache = None  # one batch over and over: a cache would hit on every step
+    if lever != "feature_cache_warm":
+        without_feature_cache(model)
     if lever == "channels_last":  # the 2-D convolutions' weights (the 3-D ones have no channels-last of rank 4)
         for conv in (m for m in model.modules() if isinstance(m, torch.nn.Conv2d)):
             conv.to(memory_format=torch.channels_last)
     elif lever == "compile_head":
         model.head = torch.compile(model.head)
-    elif lever == "whole_prompts":
-        language_model = model.vlm.model.model.language_model
-
-        def whole(embeddings, attention_mask, _first, _inverse):
-            return language_model(inputs_embeds=embeddings, attention_mask=attention_mask).last_hidden_state
-
-        model.vlm._shared_prefix_hidden = whole
+    elif lever == "whole_prompts":  # the shared-prefix path replaced by the whole prompts' one
+        model.vlm._shared_prefix_hidden = lambda embeddings, mask, *_shared: model.vlm._whole_prompts_hidden(
+            embeddings, mask
+        )
     optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
 
     autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=lever == "bf16_autocast")

@@ -129,6 +129,14 @@ class Row:
         }
 
 
+def without_feature_cache(model) -> None:
+    """Turn off the frozen image encoder's feature cache, if the model has one: a benchmark repeats one batch, on
+    which a cache would hit at every step."""
+    image_branch = model.components()["image_branch"]
+    if getattr(image_branch, "feature_cache", None) is not None:
+        image_branch.feature_cache = None
+
+
 def stage2(experiment: str, batch_size: int, group: int) -> Row:
     cfg = compose(overrides_of(experiment))
     grid = {"extent_m": float(cfg.data.grid.extent_m), "cell_m": float(cfg.data.grid.cell_m)}
@@ -136,8 +144,7 @@ def stage2(experiment: str, batch_size: int, group: int) -> Row:
     model = module.model.train()
     timer = ForwardTimer()
     parts = model.components()
-    if getattr(parts["image_branch"], "feature_cache", None) is not None:
-        parts["image_branch"].feature_cache = None  # one batch over and over: a cache would hit on every step
+    without_feature_cache(model)
     for name in ("vlm", "image_branch", "geometry_branch", "gate", "head", "loss"):
         timer.attach(name, parts[name])
     batch = _batch(cfg, batch_size, group)

@@ -236,6 +236,12 @@ class EgoAlignedVLM(nn.Module):
         image_slots = (input_ids == self.image_token_id)[..., None]
         return embeddings.masked_scatter(image_slots, images.to(embeddings.dtype))
 
+    def _whole_prompts_hidden(self, embeddings: torch.Tensor, attention_mask: torch.Tensor) -> torch.Tensor:
+        """The language model's final hidden states (B, T, D), every prompt run whole."""
+        return self.model.model.language_model(
+            inputs_embeds=embeddings, attention_mask=attention_mask
+        ).last_hidden_state
+
     def _shared_prefix_hidden(
         self, embeddings: torch.Tensor, attention_mask: torch.Tensor, first: torch.Tensor, inverse: torch.Tensor
     ) -> torch.Tensor:
@@ -275,9 +281,7 @@ class EgoAlignedVLM(nn.Module):
         shared = distinct_observations(batch)
         # Gradient checkpointing drops a cache in training, so the prefix's keys and values could not be handed on.
         if shared is None or self.model.model.language_model.is_gradient_checkpointing:
-            hidden = self.model.model.language_model(
-                inputs_embeds=embeddings, attention_mask=tokens["attention_mask"]
-            ).last_hidden_state
+            hidden = self._whole_prompts_hidden(embeddings, tokens["attention_mask"])
         else:
             hidden = self._shared_prefix_hidden(embeddings, tokens["attention_mask"], *shared)
         nav_rows, nav_cols = (tokens["input_ids"] == self.nav_token_id).nonzero(as_tuple=True)
