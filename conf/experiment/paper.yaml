@@ -19,6 +19,8 @@ data:
 model:
   image_branch:
     weights_path: ${paths.weights_dir}/dinov2_vits14.safetensors
+  fusion:
+    work_stride: 1   # the paper's decoder works at the label grid (the tiny presets' 2: conf/model/fusion/convfuser.yaml)
 trainer:
   accelerator: auto
   precision: bf16-mixed
