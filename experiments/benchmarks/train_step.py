@@ -9,14 +9,17 @@ before observations were shared (the reference) — and ``group`` k — k instru
 as ``data.loader.observation_group=k`` draws them, the views encoded once per observation. Peak memory is the
 process's peak resident set size (CPU).
 
-    python experiments/benchmarks/train_step.py   # full (and at work_stride 2, narrow and wide), full_foundation,
-                                                    # full_xattn, vlm_point_head, full_guess_image_foundation
+    python experiments/benchmarks/train_step.py   # full at work_stride 1 (the reference), full (work_stride 2),
+                                                    # the same 2x wider, full_foundation, full_xattn,
+                                                    # vlm_point_head, full_guess_image_foundation
     python experiments/benchmarks/train_step.py --experiments full --rounds 2
     python experiments/benchmarks/train_step.py --write docs/benchmarks.md
-    python experiments/benchmarks/train_step.py --experiments full full@model.fusion.work_stride=2
+    python experiments/benchmarks/train_step.py --experiments full@model.fusion.work_stride=1 full
 
-An experiment written ``NAME@KEY=VALUE,…`` is NAME with those config overrides; its ratio is against NAME's group-1
-step (a row without NAME's own group-1 row measures it too).
+An experiment written ``NAME@KEY=VALUE,…`` is NAME with those config overrides. Every row's ratio is against the
+group-1 step of the first experiment listed with the same NAME (by default ``full@model.fusion.work_stride=1``, the
+paper's decoder grid that every step was measured on before the tiny presets took ``work_stride`` 2, for ``full``'s
+rows).
 """
 
 from __future__ import annotations
@@ -186,13 +189,17 @@ def markdown(rows: list[dict], batch_size: int, rounds: int, repeats: int) -> st
         "the train split; the forward time of each component is the mean per step (`head` includes the fusion "
         "decoder, `gate` excludes the branches). `group` 1: every sample its own observation (the per-sample "
         "reference); `group` k: k instructions of each of B / k observations, the views encoded once each. "
-        "`ratio` = s / step over the same experiment's group-1 step (below 1 is faster). "
+        "`ratio` = s / step over the group-1 step of the first row of the same experiment name (below 1 is "
+        "faster). "
         "`python experiments/benchmarks/train_step.py`.",
         "",
         "| stage | experiment | group | s / step | ratio | " + " | ".join(f"{c} fwd s" for c in COMPONENTS) + " |",
         "|---|---|---:|---:|---:|" + "---:|" * len(COMPONENTS),
     ]
-    reference = {(r["stage"], r["experiment"]): r["step_s"] for r in rows if r["group"] == 1}
+    reference: dict[tuple[str, str], float] = {}
+    for r in rows:
+        if r["group"] == 1:
+            reference.setdefault((r["stage"], r["experiment"].partition("@")[0]), r["step_s"])
     for row in rows:
         forward = [f"{row['forward'][c]:.3f}" if c in row["forward"] else "—" for c in COMPONENTS]
         ratio = row["step_s"] / reference[row["stage"], row["experiment"].partition("@")[0]]
@@ -212,9 +219,9 @@ def main() -> None:
         "--experiments",
         nargs="+",
         default=[
+            "full@model.fusion.work_stride=1",
             "full",
-            "full@model.fusion.work_stride=2",
-            "full@model.fusion.work_stride=2,model.fusion.fused_channels=128,model.fusion.nav_channels=64",
+            "full@model.fusion.fused_channels=128,model.fusion.nav_channels=64",
             "full_foundation",
             "full_xattn",
             "vlm_point_head",
@@ -229,7 +236,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.manual_seed(0)
     groups = (1, args.group)
-    experiments = list(dict.fromkeys([*(e.partition("@")[0] for e in args.experiments), *args.experiments]))
+    experiments = list(dict.fromkeys(args.experiments))
     rows = [stage1(args.batch_size, g) for g in groups]
     rows += [stage2(e, args.batch_size, g) for e in experiments for g in groups]
     results = measure(rows, args.rounds, args.repeats)

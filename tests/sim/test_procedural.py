@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from beacon.sim.procedural import ProceduralSimulator
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
@@ -90,6 +91,35 @@ def test_tiled_rendering_equals_the_reference(size: int, tile: int) -> None:
     assert np.array_equal(reference.rgb, tiled.rgb)
     assert np.array_equal(reference.depth, tiled.depth)
     assert np.array_equal(reference.instance, tiled.instance)
+
+
+@pytest.mark.parametrize("pairs", [1, 4096])  # 1: every tile its own pass; 4096: passes of a few tiles
+def test_tiles_traced_in_passes_of_any_size_give_the_reference_images(pairs: int, monkeypatch) -> None:
+    scene = generate_scene(1)
+    pose = _free_poses(scene, 3)[2]
+    reference = Renderer(scene, RigSpec(size=40), tile=None).render(pose, timestep=1)
+    monkeypatch.setattr(Renderer, "PAIRS_PER_PASS", pairs)
+    tiled = Renderer(scene, RigSpec(size=40), tile=14).render(pose, timestep=1)
+    for name in ("rgb", "depth", "instance"):
+        assert np.array_equal(getattr(reference, name), getattr(tiled, name)), name
+
+
+def test_tracing_passes_hold_every_tile_once_in_order_of_what_they_see_within_the_budget() -> None:
+    renderer = Renderer(generate_scene(1), RigSpec(size=24))
+    generator = torch.Generator().manual_seed(0)
+    boxes = torch.randint(0, 30, (200,), generator=generator)
+    cylinders = torch.randint(0, 5, (200,), generator=generator)
+    order, chunks = renderer._passes(boxes, cylinders, rays=100)
+    assert sorted(order.tolist()) == list(range(200)) and sum(chunks) == 200
+    keys = (boxes * 5 + cylinders)[order].tolist()
+    assert keys == sorted(keys)
+    start = 0
+    for size in chunks:
+        tiles = order[start : start + size]
+        padded = size * 100 * (int(boxes[tiles].max()) + int(cylinders[tiles].max()))
+        assert size == 1 or padded <= Renderer.PAIRS_PER_PASS
+        assert size * 100 <= Renderer.RAYS_PER_PASS
+        start += size
 
 
 @pytest.mark.parametrize("tile", [14, None])
@@ -302,11 +332,16 @@ def test_category_maps_label_each_pixel_with_the_category_of_the_object_it_lands
 
 
 @pytest.mark.parametrize("horizon", [0.3, 1.0])
-def test_a_clearance_within_a_horizon_is_exact_and_one_beyond_stays_beyond(horizon: float) -> None:
+@pytest.mark.parametrize("points_over", ["a patch", "the house"])
+def test_a_clearance_within_a_horizon_is_exact_and_one_beyond_stays_beyond(horizon: float, points_over: str) -> None:
     scene = generate_scene(3)
     rng = np.random.default_rng(0)
-    centre = rng.uniform(0, [scene.layout.width, scene.layout.depth])
-    points = centre + rng.uniform(-2.5, 2.5, (400, 2))  # a local patch: far footprints are left out
+    if points_over == "a patch":  # far footprints are left out
+        centre = rng.uniform(0, [scene.layout.width, scene.layout.depth])
+        points = centre + rng.uniform(-2.5, 2.5, (400, 2))
+    else:  # a grid row by row, as a traversable map asks: measured in runs, each near its own footprints
+        x, y = np.meshgrid(np.linspace(0, scene.layout.width, 40), np.linspace(0, scene.layout.depth, 30))
+        points = np.stack([x.ravel(), y.ravel()], axis=1)
     everything = scene.static_clearance(points)
     within = scene.static_clearance(points, horizon=horizon)
     near = everything <= horizon

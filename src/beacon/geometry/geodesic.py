@@ -102,7 +102,9 @@ def _distances_on_map(traversable: np.ndarray, sources: np.ndarray, cell_m: floa
     usable = traversable[sources[:, 0], sources[:, 1]]
     if usable.any():
         flat_sources = sources[usable, 0] * width + sources[usable, 1]
-        distances = dijkstra(_graph(traversable, cell_m), directed=False, indices=flat_sources, limit=limit_m)
+        # The graph holds both directions of every move, so a directed search is the undirected one without the
+        # conversion scipy makes for directed=False on every call.
+        distances = dijkstra(_graph(traversable, cell_m), directed=True, indices=flat_sources, limit=limit_m)
         out[usable] = distances.reshape(-1, height, width)
     out[:, ~traversable] = np.inf
     return out

@@ -18,6 +18,7 @@ within ``SNAP_M`` of where the relation puts it.
 from __future__ import annotations
 
 import zlib
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import combinations
@@ -109,6 +110,9 @@ class InstructionGenerator:
     ) -> None:
         self.scene, self.position, self.yaw, self.rng, self.snap = scene, position, yaw, rng, snap
         self.objects = local_objects
+        # How many local objects share each category and each colour + category (what makes a reference unique).
+        self._per_category = Counter(o.category for o in local_objects)
+        self._per_name = Counter(o.name for o in local_objects)
         self._absent: list[str] | None = None
         self._targets: dict[tuple[str, int, int | None], np.ndarray | None] = {}  # landmark_target's answers
         self.forward = np.array([np.cos(yaw), np.sin(yaw)])
@@ -133,17 +137,13 @@ class InstructionGenerator:
 
     def referring_expression(self, obj: SceneObject) -> str | None:
         """ "colour category" or "category", whichever is unique among local objects (None if neither is)."""
-        same_category = [o for o in self.objects if o.category == obj.category]
-        if len(same_category) == 1 and self.rng.random() < 0.3:
+        if self._per_category[obj.category] == 1 and self.rng.random() < 0.3:
             return obj.category
-        if sum(o.category == obj.category and o.colour == obj.colour for o in self.objects) == 1:
-            return obj.name
-        return None
+        return obj.name if self._per_name[obj.name] == 1 else None
 
     def referable(self, obj: SceneObject) -> bool:
         """Whether some referring expression (category alone, or colour + category) is unique for ``obj``."""
-        same_category = [o for o in self.objects if o.category == obj.category]
-        return len(same_category) == 1 or sum(o.colour == obj.colour for o in same_category) == 1
+        return self._per_category[obj.category] == 1 or self._per_name[obj.name] == 1
 
     def absent_reference(self, seed_text: str) -> str:
         """A "colour category" naming nothing in the whole scene (the category itself absent when one is),

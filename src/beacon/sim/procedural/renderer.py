@@ -149,8 +149,10 @@ class Renderer:
     reference). ``render_many`` traces several poses together: the same images as one ``render`` each.
     """
 
-    #: Rays traced in one vectorised pass; more are traced in passes of whole tiles (bounded memory).
-    RAYS_PER_PASS = 16384
+    #: A tracing pass holds whole tiles, at most this many (ray, primitive) pairs of its padded planes and at most
+    #: this many rays (bounded memory); more are traced in further passes.
+    PAIRS_PER_PASS = 131072
+    RAYS_PER_PASS = 65536
 
     def __init__(self, scene: Scene, spec: RigSpec = RigSpec(), tile: int | None = 14) -> None:
         self.scene = scene
@@ -273,22 +275,35 @@ class Renderer:
         box_visible = visible(self.box_corners)
         cyl_visible = visible(cylinders["corners"]) & (cylinders["step"][None] == camera_step[tile_camera, None])
         tile_origin = origin[tile_camera]
-        per_pass = max(1, self.RAYS_PER_PASS // (tile * tile))
+        order, chunks = self._passes(box_visible.sum(dim=1), cyl_visible.sum(dim=1), tile * tile)
         passes = [
-            self._trace(
-                tile_origin[i : i + per_pass],
-                rays[i : i + per_pass],
-                box_visible[i : i + per_pass],
-                cyl_visible[i : i + per_pass],
-                cylinders,
-            )
-            for i in range(0, rays.shape[0], per_pass)
+            self._trace(tile_origin[chunk], rays[chunk], box_visible[chunk], cyl_visible[chunk], cylinders)
+            for chunk in order.split(chunks)
         ]
         hits = []
         for part in zip(*passes, strict=True):
-            whole = torch.cat(part).reshape(cameras, count, count, tile, tile).permute(0, 1, 3, 2, 4)
+            in_order = torch.empty_like(torch.cat(part))
+            in_order[order] = torch.cat(part)
+            whole = in_order.reshape(cameras, count, count, tile, tile).permute(0, 1, 3, 2, 4)
             hits.append(whole.reshape(cameras, padded, padded)[:, :side, :side])
         return tuple(hits)
+
+    def _passes(self, boxes_seen: torch.Tensor, cylinders_seen: torch.Tensor, rays: int) -> tuple[torch.Tensor, list]:
+        """How to cut T tiles into tracing passes. A pass pads its tiles' primitive lists to its longest, so the
+        tiles go in order of how many primitives they see (tiles of similar counts together; the rays' arithmetic
+        is the same, only the padding shrinks), and a pass ends before its padded planes would exceed
+        PAIRS_PER_PASS (ray, primitive) pairs or its rays RAYS_PER_PASS. boxes_seen, cylinders_seen (T,) -> the
+        order (T,) and the passes' tile counts, in that order (summing to T)."""
+        order = torch.argsort(boxes_seen * (int(cylinders_seen.max()) + 1) + cylinders_seen, stable=True)
+        chunks, tiles, most_boxes, most_cylinders = [], 0, 0, 0
+        for boxes, cylinders in zip(boxes_seen[order].tolist(), cylinders_seen[order].tolist(), strict=True):
+            wider_boxes, wider_cylinders = max(most_boxes, boxes), max(most_cylinders, cylinders)
+            pairs = (tiles + 1) * rays * (wider_boxes + wider_cylinders)
+            if tiles and (pairs > self.PAIRS_PER_PASS or (tiles + 1) * rays > self.RAYS_PER_PASS):
+                chunks.append(tiles)
+                tiles, wider_boxes, wider_cylinders = 0, boxes, cylinders
+            tiles, most_boxes, most_cylinders = tiles + 1, wider_boxes, wider_cylinders
+        return order, [*chunks, tiles]
 
     def _trace(self, origin, rays, box_visible, cyl_visible, cylinders) -> tuple[torch.Tensor, ...]:
         """Trace each tile's rays (T, R, 3) from its origin (T, 3) against its visible boxes (T, N) and cylinders

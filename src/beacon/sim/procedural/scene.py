@@ -17,6 +17,7 @@ from beacon.sim.procedural.pedestrians import Pedestrian, simulate_pedestrians
 AGENT_RADIUS = 0.18
 FURNITURE_CLEARANCE = 0.55  # free gap kept between pieces so the agent can pass
 DOOR_KEEP_OUT = 0.9
+CLEARANCE_RUN = 256  # points measured together by Scene.static_clearance under a finite horizon
 
 
 @dataclass
@@ -80,6 +81,16 @@ class Scene:
     instance_categories: dict[int, str] = field(default_factory=dict)
     floor_colours: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     instance_colours: dict[int, str] = field(default_factory=dict)  # furniture instance id -> its colour name
+    _walls_at: dict[float, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False, compare=False)
+
+    def wall_footprints(self, height: float) -> tuple[np.ndarray, np.ndarray]:
+        """The xy footprints (K, 2) min and max of the wall boxes that span ``height``, remembered per height."""
+        if height not in self._walls_at:
+            s = self.static
+            walls = np.array([self.instance_classes[int(i)] == "wall" for i in s.box_instance], dtype=bool)
+            walls &= (s.box_min[:, 2] <= height) & (s.box_max[:, 2] >= height)
+            self._walls_at[height] = (s.box_min[walls, :2], s.box_max[walls, :2])
+        return self._walls_at[height]
 
     @property
     def furniture_by_instance(self) -> dict[int, SceneObject]:
@@ -102,8 +113,13 @@ class Scene:
     def static_clearance(self, xy: np.ndarray, horizon: float = np.inf) -> np.ndarray:
         """(N, 2) world xy -> (N,) distance to the nearest static footprint (walls, furniture); ≤ 0 inside one.
         Points outside the house get −1. Footprints further than ``horizon`` from every point are not measured: a
-        distance beyond ``horizon`` may then come out larger than it is (still beyond it), a nearer one is exact."""
+        distance beyond ``horizon`` may then come out larger than it is (still beyond it), a nearer one is exact;
+        with a finite ``horizon`` the points are measured in runs of :data:`CLEARANCE_RUN` (consecutive points of a
+        grid lie close together, so each run is near fewer footprints)."""
         xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        if np.isfinite(horizon) and len(xy) > CLEARANCE_RUN:
+            runs = range(0, len(xy), CLEARANCE_RUN)
+            return np.concatenate([self.static_clearance(xy[i : i + CLEARANCE_RUN], horizon) for i in runs])
         s = self.static
         low, high = xy.min(axis=0), xy.max(axis=0)  # the points' bounding box
         gap = np.maximum(np.maximum(s.box_min[:, :2] - high, low - s.box_max[:, :2]), 0.0)

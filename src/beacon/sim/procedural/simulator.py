@@ -110,15 +110,12 @@ class ProceduralSimulator:
         return 0.0  # single-floor houses
 
     def horizontal_ray_distance(self, scene_id: str, origin_xy: Sequence[float], angle: float, height: float) -> float:
-        scene = self._get(scene_id)[0]
-        s = scene.static
-        walls = np.array([scene.instance_classes[int(i)] == "wall" for i in s.box_instance])
-        walls &= (s.box_min[:, 2] <= height) & (s.box_max[:, 2] >= height)
+        lo, hi = self._get(scene_id)[0].wall_footprints(height)
         origin = np.asarray(origin_xy, dtype=np.float64)
         direction = np.array([np.cos(angle), np.sin(angle)])
         safe = np.where(np.abs(direction) < 1e-12, 1e-12, direction)
-        t0 = (s.box_min[walls, :2] - origin) / safe
-        t1 = (s.box_max[walls, :2] - origin) / safe
+        t0 = (lo - origin) / safe
+        t1 = (hi - origin) / safe
         near = np.minimum(t0, t1).max(axis=1)
         far = np.maximum(t0, t1).min(axis=1)
         hits = near[(far >= near) & (near > 0)]
@@ -163,7 +160,7 @@ class ProceduralSimulator:
         if len(cells) == 0:
             return None
         xy = (cells[int(rng.integers(len(cells)))] + 0.5) * WORLD_CELL
-        if scene.static_clearance(xy[None])[0] < 0.35:
+        if scene.static_clearance(xy[None], horizon=0.35)[0] < 0.35:
             return None
         people = scene.pedestrian_positions(timestep)
         if len(people) and np.min(np.linalg.norm(people - xy, axis=1)) < 0.9:
