@@ -93,8 +93,11 @@ def test_the_language_model_runs_the_prompts_common_prefix_once_per_observation(
     torch.testing.assert_close(shared.logits[answer], alone.logits[answer], rtol=1e-5, atol=1e-5)
     assert shared_grads.keys() == grads.keys() and any("lora_" in n for n in grads)
     for name, grad in grads.items():
-        scale = grad.abs().max().item()  # the two sum in different orders: relative to the gradient's size
-        torch.testing.assert_close(shared_grads[name], grad, rtol=1e-4, atol=1e-5 * scale + 1e-8, msg=name)
+        # The two sum in different orders, so the tolerance is relative to the gradient's size: in float32 the
+        # keys' weights differ by up to 1.7e-5 of it on one CPU (AVX2) and 1e-5 on another; a position off by one
+        # differs by far more.
+        scale = grad.abs().max().item()
+        torch.testing.assert_close(shared_grads[name], grad, rtol=1e-4, atol=5e-5 * scale + 1e-8, msg=name)
 
 
 def test_with_gradient_checkpointing_the_prompts_run_whole_and_still_agree(shared_batch) -> None:
