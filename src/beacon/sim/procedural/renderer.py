@@ -282,8 +282,9 @@ class Renderer:
         ]
         hits = []
         for part in zip(*passes, strict=True):
-            in_order = torch.empty_like(torch.cat(part))
-            in_order[order] = torch.cat(part)
+            traced = torch.cat(part)  # tiles in the passes' order
+            in_order = torch.empty_like(traced)
+            in_order[order] = traced
             whole = in_order.reshape(cameras, count, count, tile, tile).permute(0, 1, 3, 2, 4)
             hits.append(whole.reshape(cameras, padded, padded)[:, :side, :side])
         return tuple(hits)
