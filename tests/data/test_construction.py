@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+import torch
 
 from beacon.data.construction import (
     ConstructionConfig,
@@ -13,8 +14,9 @@ from beacon.data.construction import (
     region_mask,
     rejection_reason,
     traversability_estimate,
+    visible_pedestrians,
 )
-from beacon.geometry import BEVGrid, rig
+from beacon.geometry import BEVGrid, rig, unproject_depth
 from beacon.sim.protocol import Episode, Observation, Pose
 from tests.geometry.test_geodesic import naive_dijkstra
 
@@ -128,6 +130,68 @@ def test_traversability_estimate_from_a_wall_view() -> None:
     # Seen from a pose 1 m ahead and turned around, the same floor lands behind the reference pose.
     turned = traversability_estimate([(observation, Pose(1.0, 0.0, math.pi))], Pose(0.0, 0.0, 0.0), config)
     assert turned[row(-0.5), column] and not turned[row(1.5), column]
+
+
+def _estimate_view_by_view(views, reference: Pose, config: ConstructionConfig) -> np.ndarray:
+    """traversability_estimate written out one view at a time with the Pose methods (the test's reference)."""
+    grid = config.grid
+    free = np.zeros((grid.size, grid.size), dtype=bool)
+    blocked = np.zeros_like(free)
+    for observation, pose in views:
+        depth = torch.as_tensor(observation.depth)
+        points = unproject_depth(
+            depth, torch.as_tensor(observation.intrinsics), torch.as_tensor(observation.cam_to_agent)
+        )
+        points = points[depth > 0].numpy().astype(np.float64)
+        xy = reference.world_to_agent(pose.agent_to_world(points[:, :2]))
+        for (x, y), z in zip(xy, points[:, 2], strict=True):
+            cell = tuple(int(c) for c in grid.xy_to_cell(torch.tensor([x, y], dtype=torch.float64)))
+            if not bool(grid.cell_in_bounds(torch.tensor(cell))):
+                continue
+            if abs(z) <= config.floor_tolerance_m:
+                free[cell] = True
+            elif z <= config.obstacle_max_height_m:
+                blocked[cell] = True
+    radius = math.ceil(config.agent_radius_m / grid.cell_m - 1e-9)
+    near = np.zeros_like(blocked)
+    for i, j in np.argwhere(blocked):
+        for di in range(-radius, radius + 1):
+            for dj in range(-radius, radius + 1):
+                if di * di + dj * dj <= radius * radius and 0 <= i + di < grid.size and 0 <= j + dj < grid.size:
+                    near[i + di, j + dj] = True
+    return free & ~near
+
+
+def test_traversability_estimate_of_many_poses_and_two_image_sizes_is_each_views_evidence_together() -> None:
+    from beacon.sim.procedural.renderer import RigSpec
+    from beacon.sim.procedural.simulator import ProceduralSimulator
+
+    sim = ProceduralSimulator(seed=5, scenes={"train": 1, "val": 1}, rig=RigSpec(size=32), pedestrians=(2, 3))
+    group = next(sim.episodes("train-0000"))
+    start = group[0].start
+    shots = [(pose, step) for episode in group for pose, step in episode.window]
+    views = [(sim.render("train-0000", start, group[0].timestep), start)]
+    views += list(zip(sim.render_many("train-0000", shots, 16), [pose for pose, _ in shots], strict=True))
+    config = ConstructionConfig(grid=BEVGrid(6.4, 0.2))
+    estimate = traversability_estimate(views, start, config)
+    assert np.array_equal(estimate, _estimate_view_by_view(views, start, config))
+    assert 20 < int(estimate.sum()) < estimate.size  # evidence from several poses, not an empty or full map
+
+
+def test_visible_pedestrians_are_the_mean_floor_position_of_each_pedestrians_pixels() -> None:
+    observation = wall_observation(3.0)
+    observation.instance[0, 40:44, 10:13] = 11  # a pedestrian standing on the floor's pixels there
+    observation.instance[0, 50:52, 30:40] = 4  # another
+    observation.instance_classes.update({11: "pedestrian", 4: "pedestrian", 9: "pedestrian"})  # 9 is not in view
+    points = unproject_depth(
+        torch.as_tensor(observation.depth),
+        torch.as_tensor(observation.intrinsics),
+        torch.as_tensor(observation.cam_to_agent),
+    )
+    expected = [points[observation.instance == i][:, :2].mean(dim=0).tolist() for i in (4, 11)]  # ascending id
+    assert visible_pedestrians(observation) == expected
+    observation.instance_classes.update({11: "furniture", 4: "furniture"})
+    assert visible_pedestrians(observation) == []
 
 
 def test_invalid_rendered_depth_is_zeroed_and_counted_by_the_pipeline() -> None:

@@ -9,7 +9,7 @@ import torch
 from beacon.sim.procedural import ProceduralSimulator
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
 from beacon.sim.procedural.instructions import FAMILY, template_count
-from beacon.sim.procedural.renderer import Renderer, RigSpec
+from beacon.sim.procedural.renderer import Renderer, RigSpec, _outside_tiles
 from beacon.sim.procedural.scene import AGENT_RADIUS, generate_scene
 from beacon.sim.protocol import Pose, Simulator
 
@@ -120,6 +120,36 @@ def test_tracing_passes_hold_every_tile_once_in_order_of_what_they_see_within_th
         assert size == 1 or padded <= Renderer.PAIRS_PER_PASS
         assert size * 100 <= Renderer.RAYS_PER_PASS
         start += size
+
+
+def test_tile_culling_drops_a_primitive_exactly_when_its_corners_all_lie_outside_one_plane() -> None:
+    generator = torch.Generator().manual_seed(3)
+    cameras, primitives, count = 3, 60, 4
+    # Small boxes seen at tangents across the tiles' edges, some straddling the camera plane, some behind it.
+    depth = torch.rand(cameras, primitives, 1, generator=generator) * 4.5 - 0.5
+    tangents = torch.rand(cameras, primitives, 2, generator=generator) * 3.0 - 1.5
+    centre = torch.cat([tangents * depth.abs(), depth], dim=2)
+    corners = centre[:, :, None] + (torch.rand(cameras, primitives, 8, 3, generator=generator) - 0.5) * 0.2
+    tan_x = torch.sort(torch.randn(cameras, count + 1, generator=generator), dim=1).values
+    tan_y = torch.sort(torch.randn(cameras, count + 1, generator=generator), dim=1).values
+    outside = _outside_tiles(corners, tan_x, tan_y)
+    assert outside.shape == (cameras * count * count, primitives)
+    expected = torch.zeros_like(outside)
+    for c in range(cameras):
+        for row in range(count):
+            for column in range(count):
+                tile = (c * count + row) * count + column
+                for n in range(primitives):
+                    x, y, z = corners[c, n].unbind(dim=1)
+                    expected[tile, n] = bool(
+                        (z <= 1e-4).all()
+                        or (x - tan_x[c, column] * z < 0).all()
+                        or (x - tan_x[c, column + 1] * z > 0).all()
+                        or (y - tan_y[c, row] * z < 0).all()
+                        or (y - tan_y[c, row + 1] * z > 0).all()
+                    )
+    assert torch.equal(outside, expected)
+    assert 0 < int(outside.sum()) < outside.numel()  # both outcomes occur
 
 
 @pytest.mark.parametrize("tile", [14, None])

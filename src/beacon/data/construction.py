@@ -110,11 +110,6 @@ def occlusion_test(target_xy: np.ndarray, observation: Observation, margin_m: fl
     return True, cause
 
 
-def _to_reference(points: np.ndarray, pose: Pose, reference: Pose) -> np.ndarray:
-    """Agent-frame xy at ``pose`` -> agent-frame xy at ``reference``."""
-    return reference.world_to_agent(pose.agent_to_world(points))
-
-
 def _to_agent(start: Pose, points: list | None) -> list[list[float]] | None:
     """World-frame [[x, y], ...] (or None) -> the same points in the start pose's agent frame."""
     if points is None:
@@ -126,17 +121,23 @@ def traversability_estimate(
     views: list[tuple[Observation, Pose]], reference: Pose, config: ConstructionConfig
 ) -> np.ndarray:
     """(G, G) bool: floor seen by some depth pixel and not within the agent radius of a seen obstacle, in the
-    agent frame of ``reference``; aggregated over observations at several poses."""
+    agent frame of ``reference``; aggregated over observations at several poses. The observations of one image
+    size and rig (an episode window's) are unprojected together."""
     grid = config.grid
     free = np.zeros(grid.size * grid.size, dtype=bool)
     blocked = np.zeros(grid.size * grid.size, dtype=bool)
-    for observation, pose in views:
-        depth = torch.as_tensor(observation.depth)
+    for group in _same_rig(views):
+        depth = torch.as_tensor(np.stack([observation.depth for observation, _ in group]))  # (K, V, H, W)
+        first = group[0][0]
         points = unproject_depth(
-            depth, torch.as_tensor(observation.intrinsics), torch.as_tensor(observation.cam_to_agent)
+            depth,
+            torch.as_tensor(first.intrinsics).expand(len(group), *first.intrinsics.shape),
+            torch.as_tensor(first.cam_to_agent).expand(len(group), *first.cam_to_agent.shape),
         )
-        points = points[depth > 0].numpy().astype(np.float64)
-        xy = _to_reference(points[:, :2], pose, reference)
+        seen = depth > 0
+        points = points[seen].numpy().astype(np.float64)  # (P, 3), observation after observation
+        owner = np.repeat(np.arange(len(group)), seen.flatten(1).sum(dim=1).numpy())  # (P,) its observation
+        xy = reference.world_to_agent(_agent_to_world(points[:, :2], [pose for _, pose in group], owner))
         flat, valid = grid.flat_index(torch.from_numpy(xy))
         flat, valid = flat.numpy(), valid.numpy()
         on_floor = np.abs(points[:, 2]) <= config.floor_tolerance_m
@@ -148,6 +149,35 @@ def traversability_estimate(
     disk = (offsets[:, None] ** 2 + offsets[None, :] ** 2) <= radius**2
     blocked_grid = binary_dilation(blocked.reshape(grid.size, grid.size), structure=disk)
     return free.reshape(grid.size, grid.size) & ~blocked_grid
+
+
+def _same_rig(views: list[tuple[Observation, Pose]]) -> list[list[tuple[Observation, Pose]]]:
+    """``views`` in groups of equal depth shape, intrinsics and camera poses, each group in its given order."""
+    groups: list[list[tuple[Observation, Pose]]] = []
+    for view in views:
+        observation = view[0]
+        for group in groups:
+            first = group[0][0]
+            if (
+                first.depth.shape == observation.depth.shape
+                and np.array_equal(first.intrinsics, observation.intrinsics)
+                and np.array_equal(first.cam_to_agent, observation.cam_to_agent)
+            ):
+                group.append(view)
+                break
+        else:
+            groups.append([view])
+    return groups
+
+
+def _agent_to_world(xy: np.ndarray, poses: list[Pose], owner: np.ndarray) -> np.ndarray:
+    """(P, 2) agent-frame xy, each at ``poses[owner[p]]`` -> (P, 2) world xy: :meth:`Pose.agent_to_world` per
+    point, the same arithmetic in the same order."""
+    x = np.array([pose.x for pose in poses])[owner]
+    y = np.array([pose.y for pose in poses])[owner]
+    c = np.array([np.cos(pose.yaw) for pose in poses])[owner]
+    s = np.array([np.sin(pose.yaw) for pose in poses])[owner]
+    return np.stack([x + c * xy[:, 0] - s * xy[:, 1], y + s * xy[:, 0] + c * xy[:, 1]], axis=-1)
 
 
 def snap_to_traversable(traversable: np.ndarray, cell: tuple[int, int], max_cells: float) -> tuple[int, int] | None:
@@ -307,15 +337,14 @@ def category_map(observation: Observation) -> np.ndarray:
 
 
 def visible_pedestrians(observation: Observation) -> list[list[float]]:
-    """Agent-frame floor positions (mean xy of their pixels' 3D points) of the pedestrians seen in any view."""
+    """Agent-frame floor positions (mean xy of their pixels' 3D points) of the pedestrians seen in any view, in
+    ascending instance id."""
     if observation.instance is None:
+        return []
+    people = sorted(i for i, kind in observation.instance_classes.items() if kind == "pedestrian")
+    masks = [mask for mask in (observation.instance == i for i in people) if mask.any()]
+    if not masks:
         return []
     depth = torch.as_tensor(observation.depth)
     points = unproject_depth(depth, torch.as_tensor(observation.intrinsics), torch.as_tensor(observation.cam_to_agent))
-    positions = []
-    for instance in np.unique(observation.instance):
-        if observation.instance_classes.get(int(instance)) != "pedestrian":
-            continue
-        mask = torch.as_tensor(observation.instance == instance) & (depth > 0)
-        positions.append(points[mask][:, :2].mean(dim=0).tolist())
-    return positions
+    return [points[torch.as_tensor(mask) & (depth > 0)][:, :2].mean(dim=0).tolist() for mask in masks]

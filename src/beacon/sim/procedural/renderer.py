@@ -117,19 +117,23 @@ def _box_corners(lo: torch.Tensor, hi: torch.Tensor) -> torch.Tensor:
     return torch.where(bits[None], hi[:, None], lo[:, None])
 
 
-def _outside_tile(corners_cam: torch.Tensor, bounds: torch.Tensor) -> torch.Tensor:
-    """Conservative frustum culling. corners (T, N, 8, 3) in each tile's camera frame, tile bounds (T, 4) as
-    tangents (x0, x1, y0, y1) of x/z and y/z -> (T, N) True where every corner is outside one plane of the tile's
-    frustum."""
-    x, y, z = corners_cam.unbind(dim=3)
-    x0, x1, y0, y1 = (bound[:, None, None] for bound in bounds.unbind(dim=1))
-    return (
-        (z <= 1e-4).all(2)
-        | (x - x0 * z < 0).all(2)
-        | (x - x1 * z > 0).all(2)
-        | (y - y0 * z < 0).all(2)
-        | (y - y1 * z > 0).all(2)
-    )
+def _outside_tiles(corners_cam: torch.Tensor, tan_x: torch.Tensor, tan_y: torch.Tensor) -> torch.Tensor:
+    """Conservative frustum culling of every tile of every camera. corners (C, N, 8, 3) in each camera's frame,
+    the tile edges as tangents of x/z (C, K + 1) and y/z (C, K + 1) of K × K tiles -> (C·K·K, N) True where every
+    corner is behind the camera or outside one plane of the tile's frustum; tiles in (camera, row, column) order.
+
+    A plane's test on every corner is its extreme over the corners against 0, so each edge is measured once per
+    camera and primitive and shared by the tiles on either side of it."""
+    x, y, z = (c[:, :, None, :] for c in corners_cam.unbind(dim=3))  # (C, N, 1, 8)
+    behind = (z <= 1e-4).all(3)  # (C, N, 1)
+    across_x = x - tan_x[:, None, :, None] * z  # (C, N, K + 1, 8): x - x_edge·z per corner
+    across_y = y - tan_y[:, None, :, None] * z
+    left, right = across_x.amax(3) < 0, across_x.amin(3) > 0  # all corners left of / right of each edge
+    above, below = across_y.amax(3) < 0, across_y.amin(3) > 0
+    by_column = behind | left[:, :, :-1] | right[:, :, 1:]  # (C, N, K): a tile's left and right edges
+    by_row = above[:, :, :-1] | below[:, :, 1:]
+    outside = by_row[:, :, :, None] | by_column[:, :, None, :]  # (C, N, K rows, K columns)
+    return outside.permute(0, 2, 3, 1).reshape(-1, corners_cam.shape[1])
 
 
 def _padded_lists(visible: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -265,12 +269,10 @@ class Renderer:
         edges = torch.minimum(torch.arange(count + 1, dtype=torch.float32) * tile, torch.tensor(float(side)))
         tan_x = (edges[None] - intrinsics[:, 0, 2, None]) / intrinsics[:, 0, 0, None]  # (C, count + 1): x/z
         tan_y = (edges[None] - intrinsics[:, 1, 2, None]) / intrinsics[:, 1, 1, None]
-        row, column = (i.flatten() for i in torch.meshgrid(torch.arange(count), torch.arange(count), indexing="ij"))
-        bounds = torch.stack([tan_x[:, column], tan_x[:, column + 1], tan_y[:, row], tan_y[:, row + 1]], dim=2)
 
         def visible(corners: torch.Tensor) -> torch.Tensor:  # corners (N, 8, 3) -> (T, N)
             in_camera = (corners[None] - origin[:, None, None]) @ rotation[:, None]  # (C, N, 8, 3)
-            return ~_outside_tile(in_camera[tile_camera], bounds.reshape(-1, 4))
+            return ~_outside_tiles(in_camera, tan_x, tan_y)
 
         box_visible = visible(self.box_corners)
         cyl_visible = visible(cylinders["corners"]) & (cylinders["step"][None] == camera_step[tile_camera, None])

@@ -193,6 +193,14 @@ class ProceduralSimulator:
                 return None
             return window[ok][int(np.argmin(distance[ok]))]
 
+        seen: dict[tuple[float, float], bool] = {}  # candidates come back to the same targets again and again
+
+        def in_sight(target: np.ndarray) -> bool:
+            key = (float(target[0]), float(target[1]))
+            if key not in seen:
+                seen[key] = self._reachable_by_sight(scene_id, position, target)
+            return seen[key]
+
         local_objects = [o for o in scene.objects if np.abs(start.world_to_agent(o.center)).max() < bound]
         generator = InstructionGenerator(scene, position, start.yaw, local_objects, snap, rng)
         relations = list(FAMILY)
@@ -210,10 +218,10 @@ class ProceduralSimulator:
                 continue
             if any(candidate.instruction == e.instruction for e in chosen):
                 continue
-            if not self._reachable_by_sight(scene_id, position, candidate.target_xy):
+            if not in_sight(candidate.target_xy):
                 continue
             swap = candidate.counterfactual
-            if swap is not None and not self._reachable_by_sight(scene_id, position, np.array(swap["target_xy"])):
+            if swap is not None and not in_sight(np.array(swap["target_xy"])):
                 continue
             if swap is not None:
                 swap = {
