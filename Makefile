@@ -23,9 +23,12 @@ $(STAMP): pyproject.toml
 # stay on one worker, so its module fixtures are built once; at most 4 workers, each may run a training child):
 # TEST_WORKERS=0 runs them in this process. Each worker forks its `python -m beacon.*` children from a warm process
 # that has imported torch, Lightning and the rest once (tests/zygote.py); BEACON_TEST_ZYGOTE=0 starts each afresh.
+# Each worker and its children run torch on TEST_THREADS threads (1: one per worker's core; two workers of torch's
+# default two threads on two cores ran the suite in 1.24x the time); with TEST_WORKERS=0 give it the core count.
 TEST_WORKERS ?= auto
+TEST_THREADS ?= 1
 test: setup
-	$(PY) -m pytest -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile --durations=20 $(PYTEST_ARGS) || [ $$? -eq 5 ]
+	OMP_NUM_THREADS=$(TEST_THREADS) $(PY) -m pytest -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile --durations=20 $(PYTEST_ARGS) || [ $$? -eq 5 ]
 
 lint: setup
 	$(VENV)/bin/ruff check src tests experiments
