@@ -150,6 +150,7 @@ def test_tile_culling_drops_a_primitive_exactly_when_its_corners_all_lie_outside
                     )
     assert torch.equal(outside, expected)
     assert 0 < int(outside.sum()) < outside.numel()  # both outcomes occur
+    assert _outside_tiles(corners[:, :0], tan_x, tan_y).shape == (cameras * count * count, 0)  # no primitives
 
 
 @pytest.mark.parametrize("tile", [14, None])

@@ -152,7 +152,7 @@ def traversability_estimate(
 
 
 def _same_rig(views: list[tuple[Observation, Pose]]) -> list[list[tuple[Observation, Pose]]]:
-    """``views`` in groups of equal depth shape, intrinsics and camera poses, each group in its given order."""
+    """``views`` in groups of equal depth shape and dtype, intrinsics and camera poses, each in its given order."""
     groups: list[list[tuple[Observation, Pose]]] = []
     for view in views:
         observation = view[0]
@@ -160,6 +160,7 @@ def _same_rig(views: list[tuple[Observation, Pose]]) -> list[list[tuple[Observat
             first = group[0][0]
             if (
                 first.depth.shape == observation.depth.shape
+                and first.depth.dtype == observation.depth.dtype
                 and np.array_equal(first.intrinsics, observation.intrinsics)
                 and np.array_equal(first.cam_to_agent, observation.cam_to_agent)
             ):

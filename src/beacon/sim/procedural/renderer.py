@@ -133,7 +133,8 @@ def _outside_tiles(corners_cam: torch.Tensor, tan_x: torch.Tensor, tan_y: torch.
     by_column = behind | left[:, :, :-1] | right[:, :, 1:]  # (C, N, K): a tile's left and right edges
     by_row = above[:, :, :-1] | below[:, :, 1:]
     outside = by_row[:, :, :, None] | by_column[:, :, None, :]  # (C, N, K rows, K columns)
-    return outside.permute(0, 2, 3, 1).reshape(-1, corners_cam.shape[1])
+    cameras, primitives, tiles = corners_cam.shape[0], corners_cam.shape[1], tan_x.shape[1] - 1
+    return outside.permute(0, 2, 3, 1).reshape(cameras * tiles * tiles, primitives)
 
 
 def _padded_lists(visible: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

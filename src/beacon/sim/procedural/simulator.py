@@ -193,13 +193,13 @@ class ProceduralSimulator:
                 return None
             return window[ok][int(np.argmin(distance[ok]))]
 
-        seen: dict[tuple[float, float], bool] = {}  # candidates come back to the same targets again and again
+        sight_by_target: dict[tuple[float, float], bool] = {}  # candidates come back to the same targets
 
         def in_sight(target: np.ndarray) -> bool:
             key = (float(target[0]), float(target[1]))
-            if key not in seen:
-                seen[key] = self._reachable_by_sight(scene_id, position, target)
-            return seen[key]
+            if key not in sight_by_target:
+                sight_by_target[key] = self._reachable_by_sight(scene_id, position, target)
+            return sight_by_target[key]
 
         local_objects = [o for o in scene.objects if np.abs(start.world_to_agent(o.center)).max() < bound]
         generator = InstructionGenerator(scene, position, start.yaw, local_objects, snap, rng)
