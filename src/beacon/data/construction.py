@@ -136,8 +136,10 @@ def traversability_estimate(
         )
         seen = depth > 0
         points = points[seen].numpy().astype(np.float64)  # (P, 3), observation after observation
-        owner = np.repeat(np.arange(len(group)), seen.flatten(1).sum(dim=1).numpy())  # (P,) its observation
-        xy = reference.world_to_agent(_agent_to_world(points[:, :2], [pose for _, pose in group], owner))
+        ends = np.cumsum(seen.flatten(1).sum(dim=1).numpy())[:-1]  # where each observation's points end
+        per_pose = np.split(points[:, :2], ends)
+        world = np.concatenate([pose.agent_to_world(xy) for xy, (_, pose) in zip(per_pose, group, strict=True)])
+        xy = reference.world_to_agent(world)
         flat, valid = grid.flat_index(torch.from_numpy(xy))
         flat, valid = flat.numpy(), valid.numpy()
         on_floor = np.abs(points[:, 2]) <= config.floor_tolerance_m
@@ -169,16 +171,6 @@ def _same_rig(views: list[tuple[Observation, Pose]]) -> list[list[tuple[Observat
         else:
             groups.append([view])
     return groups
-
-
-def _agent_to_world(xy: np.ndarray, poses: list[Pose], owner: np.ndarray) -> np.ndarray:
-    """(P, 2) agent-frame xy, each at ``poses[owner[p]]`` -> (P, 2) world xy: :meth:`Pose.agent_to_world` per
-    point, the same arithmetic in the same order."""
-    x = np.array([pose.x for pose in poses])[owner]
-    y = np.array([pose.y for pose in poses])[owner]
-    c = np.array([np.cos(pose.yaw) for pose in poses])[owner]
-    s = np.array([np.sin(pose.yaw) for pose in poses])[owner]
-    return np.stack([x + c * xy[:, 0] - s * xy[:, 1], y + s * xy[:, 0] + c * xy[:, 1]], axis=-1)
 
 
 def snap_to_traversable(traversable: np.ndarray, cell: tuple[int, int], max_cells: float) -> tuple[int, int] | None:
