@@ -107,19 +107,23 @@ def test_tiles_traced_in_passes_of_any_size_give_the_reference_images(pairs: int
 def test_tracing_passes_hold_every_tile_once_in_order_of_what_they_see_within_the_budget() -> None:
     renderer = Renderer(generate_scene(1), RigSpec(size=24))
     generator = torch.Generator().manual_seed(0)
-    boxes = torch.randint(0, 30, (200,), generator=generator)
-    cylinders = torch.randint(0, 5, (200,), generator=generator)
-    order, chunks = renderer._passes(boxes, cylinders, rays=100)
-    assert sorted(order.tolist()) == list(range(200)) and sum(chunks) == 200
-    keys = (boxes * 5 + cylinders)[order].tolist()
-    assert keys == sorted(keys)
-    start = 0
+    seen = torch.randint(0, 30, (300,), generator=generator) * (torch.rand(300, generator=generator) < 0.7)
+    order, chunks = renderer._passes(seen, rays=100)
+    assert sorted(order.tolist()) == list(range(300)) and sum(chunks) == 300
+    counts = seen[order].tolist()
+    assert counts == sorted(counts)
+    passes, start = [], 0
     for size in chunks:
-        tiles = order[start : start + size]
-        padded = size * 100 * (int(boxes[tiles].max()) + int(cylinders[tiles].max()))
-        assert size == 1 or padded <= Renderer.PAIRS_PER_PASS
-        assert size * 100 <= Renderer.RAYS_PER_PASS
+        passes.append(counts[start : start + size])
         start += size
+    for k, held in enumerate(passes):
+        assert len(held) == 1 or len(held) * 100 * max(held) <= Renderer.PAIRS_PER_PASS
+        assert len(held) * 100 <= Renderer.RAYS_PER_PASS
+        for i in range(1, len(held)):  # padding the tiles before to a tile's count costs less than a pass
+            assert i * 100 * (held[i] - held[i - 1]) <= Renderer.PASS_OVERHEAD_PAIRS
+        if k + 1 < len(passes) and passes[k + 1][0] == held[-1]:  # equal counts are split only by the budget
+            full = (len(held) + 1) * 100 * held[-1] > Renderer.PAIRS_PER_PASS
+            assert full or (len(held) + 1) * 100 > Renderer.RAYS_PER_PASS
 
 
 def test_tile_culling_drops_a_primitive_exactly_when_its_corners_all_lie_outside_one_plane() -> None:
@@ -164,6 +168,11 @@ def test_render_many_gives_the_images_of_one_render_per_shot(tile: int | None) -
         alone = renderer.render(pose, timestep)
         for name in ("rgb", "depth", "instance"):
             assert np.array_equal(getattr(observation, name), getattr(alone, name)), name
+    for observation, depth_only in zip(together, renderer.render_many(shots, depth_only=True), strict=True):
+        assert np.array_equal(depth_only.depth, observation.depth) and (observation.depth > 0).all()
+        assert depth_only.rgb.shape == observation.rgb.shape and not depth_only.rgb.any()
+        assert depth_only.instance is None
+        np.testing.assert_array_equal(depth_only.cam_to_agent, observation.cam_to_agent)
 
 
 def _naive_ray(scene, timestep: int, origin: np.ndarray, direction: np.ndarray):
@@ -370,7 +379,7 @@ def test_a_clearance_within_a_horizon_is_exact_and_one_beyond_stays_beyond(horiz
     if points_over == "a patch":  # far footprints are left out
         centre = rng.uniform(0, [scene.layout.width, scene.layout.depth])
         points = centre + rng.uniform(-2.5, 2.5, (400, 2))
-    else:  # a grid row by row, as a traversable map asks: measured in runs, each near its own footprints
+    else:  # a grid over the whole house, as a traversable map asks
         x, y = np.meshgrid(np.linspace(0, scene.layout.width, 40), np.linspace(0, scene.layout.depth, 30))
         points = np.stack([x.ravel(), y.ravel()], axis=1)
     everything = scene.static_clearance(points)
@@ -380,3 +389,25 @@ def test_a_clearance_within_a_horizon_is_exact_and_one_beyond_stays_beyond(horiz
     np.testing.assert_array_equal(within[near], everything[near])
     assert (within[~near] > horizon).all()
     np.testing.assert_array_equal(scene.is_free(points, horizon), everything > horizon)
+
+
+@pytest.mark.parametrize("radius", [0.18, 0.35])
+def test_free_is_a_clearance_beyond_the_radius_at_the_edges_of_every_footprint(radius: float) -> None:
+    """is_free measures a footprint only near it; at points just inside and just outside each footprint's grown
+    edge and corner (and a dense grid) it must still say what the full clearance says."""
+    scene = generate_scene(4)
+    s = scene.static
+    rng = np.random.default_rng(1)
+    points = [rng.uniform(0, [scene.layout.width, scene.layout.depth], (3000, 2))]
+    for lo, hi in zip(s.box_min[:, :2], s.box_max[:, :2], strict=True):
+        middle = (lo + hi) / 2
+        for off in (radius - 1e-9, radius, radius + 1e-9, radius + 1e-3):
+            points.append([[lo[0] - off, middle[1]], [hi[0] + off, middle[1]], [middle[0], hi[1] + off]])
+            points.append(hi + off / np.sqrt(2))  # beyond the corner, along its diagonal
+    for centre, r in zip(s.cyl_center, s.cyl_radius, strict=True):
+        for off in (radius - 1e-9, radius + 1e-9):
+            points.append(centre + (r + off) * np.array([[1.0, 0.0], [0.6, 0.8], [0.0, -1.0]]))
+    points = np.concatenate([np.atleast_2d(p) for p in points])
+    expected = scene.static_clearance(points) > radius
+    assert expected.any() and (~expected).any()
+    np.testing.assert_array_equal(scene.is_free(points, radius), expected)

@@ -251,7 +251,7 @@ def construct_observation(
         supervision = oracle
     else:
         shots = [(pose, step) for episode in kept for pose, step in episode.window]
-        rendered = sim.render_many(scene_id, shots, config.window_image_size)
+        rendered = sim.render_many(scene_id, shots, config.window_image_size, depth_only=True)
         window = [(observation, start)] + [(sanitised(o), pose) for o, (pose, _) in zip(rendered, shots, strict=True)]
         supervision = traversability_estimate(window, start, config)
 

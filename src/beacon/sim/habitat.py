@@ -207,9 +207,10 @@ class HabitatSimulator:
         )
 
     def render_many(
-        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None
+        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None, depth_only: bool = False
     ) -> list[Observation]:
-        """``render`` for each (pose, timestep) of ``shots``, one after another (one agent state at a time)."""
+        """``render`` for each (pose, timestep) of ``shots``, one after another (one agent state at a time); the
+        sensors give colour with the depth, so ``depth_only`` changes nothing."""
         return [self.render(scene_id, pose, timestep, size) for pose, timestep in shots]
 
     def traversable_map(self, scene_id: str, pose: Pose, grid: BEVGrid) -> np.ndarray:

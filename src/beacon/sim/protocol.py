@@ -83,9 +83,11 @@ class Simulator(Protocol):
         ...
 
     def render_many(
-        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None
+        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None, depth_only: bool = False
     ) -> list[Observation]:
-        """``render`` for each (pose, timestep) of ``shots``, in order; a simulator may render them together."""
+        """``render`` for each (pose, timestep) of ``shots``, in order; a simulator may render them together. With
+        ``depth_only`` only the depth and the rig are asked for: a simulator may then leave rgb black and instance
+        None."""
         ...
 
     def traversable_map(self, scene_id: str, pose: Pose, grid: BEVGrid) -> np.ndarray:

@@ -137,6 +137,17 @@ def _outside_tiles(corners_cam: torch.Tensor, tan_x: torch.Tensor, tan_y: torch.
     return outside.permute(0, 2, 3, 1).reshape(cameras * tiles * tiles, primitives)
 
 
+def _plane_hits(origin: torch.Tensor, rays: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Where each tile's rays meet the floor (z = 0) and the ceiling (z = WALL_HEIGHT): origin (T, 3), rays (T, R, 3)
+    -> t_floor, t_ceiling (T, R), inf where a ray does not go that way."""
+    dz = rays[..., 2]
+    safe_dz = torch.where(dz.abs() < 1e-12, torch.full_like(dz, 1e-12), dz)
+    height = origin[:, 2, None]
+    t_floor = torch.where(dz < 0, -height / safe_dz, torch.full_like(dz, NO_HIT))
+    t_ceiling = torch.where(dz > 0, (WALL_HEIGHT - height) / safe_dz, torch.full_like(dz, NO_HIT))
+    return t_floor, t_ceiling
+
+
 def _padded_lists(visible: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Per tile, the indices of its visible primitives in ascending order, padded to the longest list.
     visible (T, N) bool -> indices (T, K), real (T, K) bool."""
@@ -158,6 +169,8 @@ class Renderer:
     #: this many rays (bounded memory); more are traced in further passes.
     PAIRS_PER_PASS = 131072
     RAYS_PER_PASS = 65536
+    #: What one more pass costs, in the (ray, primitive) pairs traced in the same time.
+    PASS_OVERHEAD_PAIRS = 8192
 
     def __init__(self, scene: Scene, spec: RigSpec = RigSpec(), tile: int | None = 14) -> None:
         self.scene = scene
@@ -177,8 +190,11 @@ class Renderer:
         metres (0 where nothing is hit), instance ids (V, S, S); ``size`` overrides the spec's image side S."""
         return self.render_many([(pose, timestep)], size)[0]
 
-    def render_many(self, shots: Sequence[tuple[Pose, int]], size: int | None = None) -> list[Observation]:
-        """``render`` for each (pose, timestep) of ``shots``, traced together."""
+    def render_many(
+        self, shots: Sequence[tuple[Pose, int]], size: int | None = None, depth_only: bool = False
+    ) -> list[Observation]:
+        """``render`` for each (pose, timestep) of ``shots``, traced together; ``depth_only`` skips the shading:
+        the same depth, rgb black and no instance ids."""
         if not shots:
             return []
         side = size or self.spec.size
@@ -208,6 +224,14 @@ class Renderer:
             every_box = torch.ones(len(shots), self.box_min.shape[0], dtype=torch.bool)
             own_cyl = cylinders["step"][None] == camera_step[::views, None]
             hits = self._trace(shot_origin, direction.reshape(len(shots), -1, 3), every_box, own_cyl, cylinders)
+        if depth_only:
+            t = hits[0].reshape(len(shots), views, side, side)
+            depth = torch.where(torch.isfinite(t), t, torch.zeros_like(t))  # as _shade gives it
+            black = np.zeros((views, side, side, 3), dtype=np.uint8)
+            return [
+                Observation(black.copy(), depth[k].numpy(), intrinsics.numpy(), cam_to_agent.numpy())
+                for k in range(len(shots))
+            ]
         ray_origin = origin.repeat_interleave(side * side, dim=0)
         depth, rgb, inst = self._shade(ray_origin, direction.reshape(-1, 3), *(h.reshape(-1) for h in hits), cylinders)
         depth, inst = depth.view(-1, views, side, side), inst.view(-1, views, side, side).to(torch.int32)
@@ -271,62 +295,79 @@ class Renderer:
         tan_x = (edges[None] - intrinsics[:, 0, 2, None]) / intrinsics[:, 0, 0, None]  # (C, count + 1): x/z
         tan_y = (edges[None] - intrinsics[:, 1, 2, None]) / intrinsics[:, 1, 1, None]
 
+        # Every ray meets the floor or the ceiling, so no hit of a tile lies beyond its rays' furthest plane hit; a
+        # primitive whose nearest corner is further (z is the hit parameter t, linear over a box) cannot be seen.
+        tile_origin = origin[tile_camera]
+        reach = torch.minimum(*_plane_hits(tile_origin, rays)).amax(dim=1)  # (T,)
+        reach = (reach * (1 + 1e-4) + 1e-3).view(cameras, count * count, 1)  # with a margin for rounding
+
         def visible(corners: torch.Tensor) -> torch.Tensor:  # corners (N, 8, 3) -> (T, N)
             in_camera = (corners[None] - origin[:, None, None]) @ rotation[:, None]  # (C, N, 8, 3)
-            return ~_outside_tiles(in_camera, tan_x, tan_y)
+            beyond = (in_camera[..., 2].amin(dim=2)[:, None, :] > reach).flatten(0, 1)  # (C, N) vs (C, K², 1)
+            return ~(_outside_tiles(in_camera, tan_x, tan_y) | beyond)
 
         box_visible = visible(self.box_corners)
         cyl_visible = visible(cylinders["corners"]) & (cylinders["step"][None] == camera_step[tile_camera, None])
-        tile_origin = origin[tile_camera]
-        order, chunks = self._passes(box_visible.sum(dim=1), cyl_visible.sum(dim=1), tile * tile)
-        passes = [
-            self._trace(tile_origin[chunk], rays[chunk], box_visible[chunk], cyl_visible[chunk], cylinders)
-            for chunk in order.split(chunks)
-        ]
         hits = []
-        for part in zip(*passes, strict=True):
-            traced = torch.cat(part)  # tiles in the passes' order
-            in_order = torch.empty_like(traced)
-            in_order[order] = traced
-            whole = in_order.reshape(cameras, count, count, tile, tile).permute(0, 1, 3, 2, 4)
+        for traced in self._trace(tile_origin, rays, box_visible, cyl_visible, cylinders):  # (T, R) each
+            whole = traced.reshape(cameras, count, count, tile, tile).permute(0, 1, 3, 2, 4)
             hits.append(whole.reshape(cameras, padded, padded)[:, :side, :side])
         return tuple(hits)
 
-    def _passes(self, boxes_seen: torch.Tensor, cylinders_seen: torch.Tensor, rays: int) -> tuple[torch.Tensor, list]:
-        """How to cut T tiles into tracing passes. A pass pads its tiles' primitive lists to its longest, so the
-        tiles go in order of how many primitives they see (tiles of similar counts together; the rays' arithmetic
-        is the same, only the padding shrinks), and a pass ends before its padded planes would exceed
-        PAIRS_PER_PASS (ray, primitive) pairs or its rays RAYS_PER_PASS. boxes_seen, cylinders_seen (T,) -> the
-        order (T,) and the passes' tile counts, in that order (summing to T)."""
-        order = torch.argsort(boxes_seen * (int(cylinders_seen.max()) + 1) + cylinders_seen, stable=True)
-        chunks, tiles, most_boxes, most_cylinders = [], 0, 0, 0
-        for boxes, cylinders in zip(boxes_seen[order].tolist(), cylinders_seen[order].tolist(), strict=True):
-            wider_boxes, wider_cylinders = max(most_boxes, boxes), max(most_cylinders, cylinders)
-            pairs = (tiles + 1) * rays * (wider_boxes + wider_cylinders)
-            if tiles and (pairs > self.PAIRS_PER_PASS or (tiles + 1) * rays > self.RAYS_PER_PASS):
+    def _passes(self, seen: torch.Tensor, rays: int) -> tuple[torch.Tensor, list]:
+        """How to cut T tiles into tracing passes against one kind of primitive. A pass pads its tiles' primitive
+        lists to its longest, so the tiles go in order of how many primitives they see, and a new pass starts where
+        padding the tiles so far to the next tile's count would cost more (ray, primitive) pairs than a pass's own
+        overhead (PASS_OVERHEAD_PAIRS), or where the pass would exceed PAIRS_PER_PASS padded pairs or RAYS_PER_PASS
+        rays (bounded memory). The rays' arithmetic is the same in any pass. seen (T,) -> the order (T,) and the
+        passes' tile counts, in that order (summing to T)."""
+        order = torch.argsort(seen, stable=True)
+        chunks, tiles, longest = [], 0, 0
+        for count in seen[order].tolist():  # ascending: a tile's count is its pass's longest so far
+            padding = tiles * rays * (count - longest)
+            too_big = (tiles + 1) * rays * count > self.PAIRS_PER_PASS or (tiles + 1) * rays > self.RAYS_PER_PASS
+            if tiles and (too_big or padding > self.PASS_OVERHEAD_PAIRS):
                 chunks.append(tiles)
-                tiles, wider_boxes, wider_cylinders = 0, boxes, cylinders
-            tiles, most_boxes, most_cylinders = tiles + 1, wider_boxes, wider_cylinders
+                tiles = 0
+            tiles, longest = tiles + 1, count
         return order, [*chunks, tiles]
+
+    def _in_passes(self, origin, rays, visible, hits) -> tuple[torch.Tensor, ...]:
+        """Trace each tile's rays (T, R, 3) from its origin (T, 3) against its visible primitives of one kind
+        (T, N), in the passes of ``_passes``. ``hits(origin, rays, indices, real)`` traces a pass against its padded
+        lists (T', K) and gives t, the hit's position in the list and one more field, each (T', R).
+        -> t, the hit primitive's index into N and that field, each (T, R)."""
+        order, chunks = self._passes(visible.sum(dim=1), rays.shape[1])
+        passes = []
+        for chunk in order.split(chunks):
+            indices, real = _padded_lists(visible[chunk])
+            t, position, field = hits(origin[chunk], rays[chunk], indices, real)
+            passes.append((t, indices.gather(1, position) if indices.shape[1] else position, field))
+        out = []
+        for part in zip(*passes, strict=True):
+            traced = torch.cat(part)
+            in_order = torch.empty_like(traced)
+            in_order[order] = traced  # tiles back from the passes' order
+            out.append(in_order)
+        return tuple(out)
 
     def _trace(self, origin, rays, box_visible, cyl_visible, cylinders) -> tuple[torch.Tensor, ...]:
         """Trace each tile's rays (T, R, 3) from its origin (T, 3) against its visible boxes (T, N) and cylinders
-        (T, M), the floor and the ceiling. -> t (T, R) (inf where nothing is hit), kind (T, R) (0 box, 1 cylinder,
-        2 floor, 3 ceiling), the hit box's index and entry axis, the hit cylinder's index and whether its cap was
-        hit, each (T, R)."""
-        boxes, box_real = _padded_lists(box_visible)
-        t_box, box_hit, box_axis = _box_hits(origin, rays, self.box_min[boxes], self.box_max[boxes], box_real)
-        cyls, cyl_real = _padded_lists(cyl_visible)
-        t_cyl, cyl_hit, cyl_cap = _cylinder_hits(
-            origin, rays, cylinders["centre"][cyls], cylinders["radius"][cyls], cylinders["z"][cyls], cyl_real
+        (T, M), each kind in its own passes, then the floor and the ceiling. -> t (T, R) (inf where nothing is
+        hit), kind (T, R) (0 box, 1 cylinder, 2 floor, 3 ceiling), the hit box's index and entry axis, the hit
+        cylinder's index and whether its cap was hit, each (T, R)."""
+        t_box, box_index, box_axis = self._in_passes(
+            origin, rays, box_visible, lambda o, r, k, real: _box_hits(o, r, self.box_min[k], self.box_max[k], real)
         )
-        box_index = boxes.gather(1, box_hit) if boxes.shape[1] else box_hit
-        cyl_index = cyls.gather(1, cyl_hit) if cyls.shape[1] else cyl_hit
-        dz = rays[..., 2]
-        safe_dz = torch.where(dz.abs() < 1e-12, torch.full_like(dz, 1e-12), dz)
-        height = origin[:, 2, None]
-        t_floor = torch.where(dz < 0, -height / safe_dz, torch.full_like(dz, NO_HIT))
-        t_ceiling = torch.where(dz > 0, (WALL_HEIGHT - height) / safe_dz, torch.full_like(dz, NO_HIT))
+        t_cyl, cyl_index, cyl_cap = self._in_passes(
+            origin,
+            rays,
+            cyl_visible,
+            lambda o, r, k, real: _cylinder_hits(
+                o, r, cylinders["centre"][k], cylinders["radius"][k], cylinders["z"][k], real
+            ),
+        )
+        t_floor, t_ceiling = _plane_hits(origin, rays)
         t, kind = torch.stack([t_box, t_cyl, t_floor, t_ceiling]).min(dim=0)
         return t, kind, box_index, box_axis, cyl_index, cyl_cap
 

@@ -17,7 +17,6 @@ from beacon.sim.procedural.pedestrians import Pedestrian, simulate_pedestrians
 AGENT_RADIUS = 0.18
 FURNITURE_CLEARANCE = 0.55  # free gap kept between pieces so the agent can pass
 DOOR_KEEP_OUT = 0.9
-CLEARANCE_RUN = 256  # points measured together by Scene.static_clearance under a finite horizon
 
 
 @dataclass
@@ -113,13 +112,8 @@ class Scene:
     def static_clearance(self, xy: np.ndarray, horizon: float = np.inf) -> np.ndarray:
         """(N, 2) world xy -> (N,) distance to the nearest static footprint (walls, furniture); ≤ 0 inside one.
         Points outside the house get −1. Footprints further than ``horizon`` from every point are not measured: a
-        distance beyond ``horizon`` may then come out larger than it is (still beyond it), a nearer one is exact;
-        with a finite ``horizon`` the points are measured in runs of :data:`CLEARANCE_RUN` (consecutive points of a
-        grid lie close together, so each run is near fewer footprints)."""
+        distance beyond ``horizon`` may then come out larger than it is (still beyond it), a nearer one is exact."""
         xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
-        if np.isfinite(horizon) and len(xy) > CLEARANCE_RUN:
-            runs = range(0, len(xy), CLEARANCE_RUN)
-            return np.concatenate([self.static_clearance(xy[i : i + CLEARANCE_RUN], horizon) for i in runs])
         s = self.static
         low, high = xy.min(axis=0), xy.max(axis=0)  # the points' bounding box
         gap = np.maximum(np.maximum(s.box_min[:, :2] - high, low - s.box_max[:, :2]), 0.0)
@@ -139,8 +133,27 @@ class Scene:
         return np.where(in_house, distance, -1.0)
 
     def is_free(self, xy: np.ndarray, radius: float = AGENT_RADIUS) -> np.ndarray:
-        """(N, 2) -> (N,) bool: an agent of ``radius`` can stand there (static structure only)."""
-        return self.static_clearance(xy, horizon=radius) > radius
+        """(N, 2) -> (N,) bool: an agent of ``radius`` can stand there (static structure only) — inside the house
+        and ``static_clearance(xy) > radius`` — with each footprint measured only at the points inside its bounding
+        box grown by ``radius`` (the others are further from it than that)."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        s = self.static
+        reach = radius + 1e-6  # a margin over rounding: a point outside every grown box is free by more than it
+        width, depth = self.layout.width, self.layout.depth
+        free = (xy[:, 0] > 0) & (xy[:, 0] < width) & (xy[:, 1] > 0) & (xy[:, 1] < depth)
+        lo, hi = s.box_min[:, :2], s.box_max[:, :2]
+        x, y = xy[:, 0, None], xy[:, 1, None]  # (N, 1): the footprints' (N, B) planes per axis
+        near = (x > lo[:, 0] - reach) & (x < hi[:, 0] + reach) & (y > lo[:, 1] - reach) & (y < hi[:, 1] + reach)
+        point, box = np.nonzero(near)
+        beyond = np.maximum(lo[box] - xy[point], xy[point] - hi[box])  # as static_clearance measures it
+        distance = np.linalg.norm(np.maximum(beyond, 0.0), axis=1) + np.minimum(beyond.max(axis=1), 0.0)
+        free[point[distance <= radius]] = False
+        half = s.cyl_radius + reach
+        near = (np.abs(x - s.cyl_center[:, 0]) < half) & (np.abs(y - s.cyl_center[:, 1]) < half)
+        point, cylinder = np.nonzero(near)
+        distance = np.linalg.norm(xy[point] - s.cyl_center[cylinder], axis=1) - s.cyl_radius[cylinder]
+        free[point[distance <= radius]] = False
+        return free
 
     def pedestrian_primitives(self, timestep: int) -> tuple[np.ndarray, ...]:
         """Cylinders of every pedestrian at ``timestep``: centre (2P, 2), radius, z range, colour, instance."""

@@ -92,9 +92,9 @@ class ProceduralSimulator:
         return self._get(scene_id)[1].render(pose, timestep, size)
 
     def render_many(
-        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None
+        self, scene_id: str, shots: Sequence[tuple[Pose, int]], size: int | None = None, depth_only: bool = False
     ) -> list[Observation]:
-        return self._get(scene_id)[1].render_many(shots, size)
+        return self._get(scene_id)[1].render_many(shots, size, depth_only)
 
     def traversable_map(self, scene_id: str, pose: Pose, grid: BEVGrid) -> np.ndarray:
         centres = grid.cell_centers().double().numpy().reshape(-1, 2)
