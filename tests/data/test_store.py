@@ -268,15 +268,27 @@ def test_a_manifest_without_item_digests_keeps_its_fingerprint_of_the_chunks(tmp
     assert manifest_fingerprint(tmp_path) != then
 
 
-def test_samples_are_numbered_in_observation_order_whatever_order_the_build_stored_them(tmp_path, tiny_dataset) -> None:
-    # One build worker stores the scenes in order; the default two interleave them by worker.
+def test_samples_are_numbered_in_observation_order_whatever_order_the_build_stored_them(
+    tmp_path, tiny_dataset, monkeypatch
+) -> None:
+    # One build worker stores the scenes in the order it is given them: once as the build lists them, once
+    # reversed. (The default two workers interleave them as they happen to finish: tiny_dataset, any order.)
+    import litdata
+
     single = build_tiny(tmp_path / "single", "data.num_workers=1")
+    optimize = litdata.optimize
+    monkeypatch.setattr(litdata, "optimize", lambda inputs, **kwargs: optimize(inputs=inputs[::-1], **kwargs))
+    reversed_ = build_tiny(tmp_path / "reversed", "data.num_workers=1")
     stored = [
         [o["observation_id"] for o in read_manifest(root)["splits"]["train"]["observations"]]
-        for root in (single, tiny_dataset)
+        for root in (single, reversed_, tiny_dataset)
     ]
-    assert stored[0] != stored[1] and sorted(stored[0]) == sorted(stored[1]), "the two builds store different orders"
-    a, b = open_split(single, "train"), open_split(tiny_dataset, "train")
+    assert stored[0] != stored[1] and sorted(stored[0]) == sorted(stored[1]) == sorted(stored[2])
+    for other in (reversed_, tiny_dataset):
+        _same_samples_in_observation_order(open_split(single, "train"), open_split(other, "train"))
+
+
+def _same_samples_in_observation_order(a, b) -> None:
     assert len(a) == len(b)
     ids = []
     for index in range(len(a)):

@@ -6,6 +6,7 @@ Episodes come in groups of up to ``instructions_per_observation`` instructions s
 
 from __future__ import annotations
 
+import bisect
 import hashlib
 import math
 from collections import OrderedDict
@@ -178,20 +179,25 @@ class ProceduralSimulator:
         # grid, reachable, not too near. A snap then only measures the cells of its window.
         a, b = np.meshgrid(np.arange(free.shape[0]), np.arange(free.shape[1]), indexing="ij")
         centres = (np.stack([a, b], axis=-1) + 0.5) * WORLD_CELL
-        targetable = np.abs(start.world_to_agent(centres)).max(axis=-1) < bound
+        local = start.world_to_agent(centres)
+        targetable = np.maximum(np.abs(local[..., 0]), np.abs(local[..., 1])) < bound
         targetable &= np.isfinite(from_start)
-        targetable &= np.linalg.norm(centres - position, axis=-1) >= MIN_TARGET_DISTANCE
+        centres_x, centres_y = np.ascontiguousarray(centres[..., 0]), np.ascontiguousarray(centres[..., 1])
+        dx, dy = centres_x - position[0], centres_y - position[1]
+        targetable &= np.sqrt(dx * dx + dy * dy) >= MIN_TARGET_DISTANCE  # the norm, per axis
 
         def snap(point: np.ndarray) -> np.ndarray | None:
             """The targetable cell centre nearest to ``point`` within SNAP_M, or None."""
             a0, b0 = self._cell(point - SNAP_M, free)
             a1, b1 = self._cell(point + SNAP_M, free)
-            window = centres[a0 : a1 + 1, b0 : b1 + 1].reshape(-1, 2)
-            distance = np.linalg.norm(window - point, axis=1)
+            x, y = centres_x[a0 : a1 + 1, b0 : b1 + 1].ravel(), centres_y[a0 : a1 + 1, b0 : b1 + 1].ravel()
+            dx, dy = x - point[0], y - point[1]
+            distance = np.sqrt(dx * dx + dy * dy)  # the norm, per axis
             ok = targetable[a0 : a1 + 1, b0 : b1 + 1].ravel() & (distance <= SNAP_M)
             if not ok.any():
                 return None
-            return window[ok][int(np.argmin(distance[ok]))]
+            nearest = int(np.argmin(distance[ok]))
+            return np.array([x[ok][nearest], y[ok][nearest]])
 
         sight_by_target: dict[tuple[float, float], bool] = {}  # candidates come back to the same targets
 
@@ -206,11 +212,15 @@ class ProceduralSimulator:
         relations = list(FAMILY)
         weights = np.array([RELATION_WEIGHTS[r] for r in relations])
         weights /= weights.sum()
+        cdf = np.cumsum(weights)
+        cdf = (cdf / cdf[-1]).tolist()
         chosen: list[Episode] = []
         for _ in range(self.instructions_per_observation * 12):
             if len(chosen) == self.instructions_per_observation:
                 break
-            relation = str(rng.choice(relations, p=weights))
+            # rng.choice(relations, p=weights) drawn as that method draws it (one uniform against the cumulative
+            # weights), without its checks of p on every draw
+            relation = relations[bisect.bisect_right(cdf, rng.random())]
             candidate = generator.candidate(relation)
             if candidate is None:
                 continue
