@@ -299,3 +299,19 @@ def _same_samples_in_observation_order(a, b) -> None:
     assert ids == sorted(ids, key=lambda s: (s.rsplit("-", 1)[0], int(s.rsplit("-", 1)[1])))
     # records() lists the same samples in the same order, without reading a chunk
     assert [f"{r['observation_id']}-{r['index_in_observation']}" for r in b.records()] == ids
+
+
+@pytest.mark.parametrize("workers", [1, 2, 5])
+def test_a_split_read_back_by_several_processes_is_described_as_the_build_wrote_it(tiny_dataset, workers) -> None:
+    from pathlib import Path
+
+    from beacon.data.builder import _describe
+
+    written = dict(read_manifest(tiny_dataset)["splits"]["train"])
+    written.pop("build_seconds")
+    described = _describe(Path(tiny_dataset) / "train", workers)
+    assert described == written
+    assert [o["observation_id"] for o in described["observations"]] == [
+        o["observation_id"] for o in written["observations"]
+    ]
+    assert described["samples"] == 72 and len(described["chunks"]) >= 1

@@ -11,8 +11,10 @@ the same config is a no-op; a different config is refused unless ``data.overwrit
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
+import multiprocessing
 import os
 import shutil
 import sys
@@ -148,23 +150,14 @@ def _summary(record: dict) -> dict:
     }
 
 
-def _describe(split_dir: Path) -> dict[str, Any]:
-    """Read a freshly built split back: its observations in index order and its chunks with checksums."""
+def _read_back(split_dir: str, start: int, stop: int) -> tuple[list[dict], Counter, int, int]:
+    """Items ``start:stop`` of a freshly built split, read back: each observation's entry (with the digest of its
+    item), and over them the rejection counts, the observations with pedestrians and the invalid depth values."""
     from litdata import StreamingDataset
 
-    index = json.loads((split_dir / "index.json").read_text())
-    chunks = [
-        {
-            "file": c["filename"],
-            "items": c["chunk_size"],
-            "bytes": c["chunk_bytes"],
-            "sha256": sha256_file(split_dir / c["filename"]),
-        }
-        for c in index["chunks"]
-    ]
     observations, rejected, pedestrians, invalid_depth = [], Counter(), 0, 0
-    dataset = StreamingDataset(str(split_dir))
-    for i in range(sum(c["items"] for c in chunks)):  # not len(dataset): under DDP that is one rank's share
+    dataset = StreamingDataset(split_dir)
+    for i in range(start, stop):  # not len(dataset): under DDP that is one rank's share
         item = dataset[i]
         meta = json.loads(item["meta"])
         rejected.update(meta["rejected"])
@@ -180,15 +173,40 @@ def _describe(split_dir: Path) -> dict[str, Any]:
                 "summary": [_summary(r) for r in meta["records"]],
             }
         )
+    return observations, rejected, pedestrians, invalid_depth
+
+
+def _describe(split_dir: Path, workers: int = 1) -> dict[str, Any]:
+    """Read a freshly built split back: its observations in index order and its chunks with checksums, the items
+    and chunk files shared out among ``workers`` processes."""
+    index = json.loads((split_dir / "index.json").read_text())
+    files = [split_dir / c["filename"] for c in index["chunks"]]
+    total = sum(c["chunk_size"] for c in index["chunks"])
+    pieces = max(1, min(total, 2 * workers))  # ranges of items, a few per worker so that they finish together
+    bounds = [total * k // pieces for k in range(pieces + 1)]
+    ranges = [(str(split_dir), a, b) for a, b in itertools.pairwise(bounds)]
+    if workers > 1:
+        method = "fork" if sys.platform.startswith("linux") else "spawn"
+        with multiprocessing.get_context(method).Pool(workers) as pool:
+            hashes = pool.map_async(sha256_file, files)
+            parts = pool.starmap(_read_back, ranges)
+            digests = hashes.get()
+    else:
+        digests, parts = [sha256_file(f) for f in files], [_read_back(*r) for r in ranges]
+    chunks = [
+        {"file": c["filename"], "items": c["chunk_size"], "bytes": c["chunk_bytes"], "sha256": digest}
+        for c, digest in zip(index["chunks"], digests, strict=True)
+    ]
+    observations = [o for part in parts for o in part[0]]
     return {
         "observations": observations,
         "samples": sum(o["records"] for o in observations),
         "scenes": sorted({o["scene_id"] for o in observations}),
         "chunks": chunks,
         "index_sha256": sha256_file(split_dir / "index.json"),
-        "rejected": dict(rejected),
-        "observations_with_pedestrians": pedestrians,
-        "invalid_depth_values": invalid_depth,
+        "rejected": dict(sum((part[1] for part in parts), Counter())),
+        "observations_with_pedestrians": sum(part[2] for part in parts),
+        "invalid_depth_values": sum(part[3] for part in parts),
     }
 
 
@@ -252,7 +270,7 @@ def build(data: DictConfig) -> dict[str, Any]:
             verbose=True,
             start_method="fork" if sys.platform.startswith("linux") else None,
         )
-        info = _describe(staging)
+        info = _describe(staging, int(data.num_workers))
         info["build_seconds"] = round(time.perf_counter() - started, 1)
         os.replace(staging, root / split)
         manifest["splits"][split] = info

@@ -278,7 +278,9 @@ class ProceduralSimulator:
         from the target stops just past the start (the descent only visits nearer cells)."""
         target_cell = self._cell(target, free)
         length = float(from_start[target_cell])
-        field = geodesic_distance(free, np.array(target_cell), WORLD_CELL, limit_m=length + 1.0).numpy()
+        # Limited to the path's length (with a margin over rounding): the descent from the start only visits
+        # cells nearer the target than the start, whose distances the limit leaves exact.
+        field = geodesic_distance(free, np.array(target_cell), WORLD_CELL, limit_m=length + 0.05).numpy()
         path = descend(field, self._cell(start, free))
         points = (np.array(path) + 0.5) * WORLD_CELL
         before = points[max(0, len(points) - 1 - int(1.0 / WORLD_CELL))]
