@@ -411,3 +411,17 @@ def test_free_is_a_clearance_beyond_the_radius_at_the_edges_of_every_footprint(r
     expected = scene.static_clearance(points) > radius
     assert expected.any() and (~expected).any()
     np.testing.assert_array_equal(scene.is_free(points, radius), expected)
+
+
+def test_a_weighted_draw_is_the_draw_of_rng_choice_with_those_weights() -> None:
+    from beacon.sim.procedural.simulator import cumulative_weights, weighted_draw
+
+    options = ["ahead", "left", "behind", "between", "past"]
+    weights = np.array([5.0, 1.0, 0.5, 2.0, 3.0])
+    weights /= weights.sum()
+    ours, numpy_own = np.random.default_rng(7), np.random.default_rng(7)
+    cdf = cumulative_weights(weights)
+    drawn = [weighted_draw(ours, options, cdf) for _ in range(2000)]
+    assert drawn == [str(numpy_own.choice(options, p=weights)) for _ in range(2000)]
+    assert ours.random() == numpy_own.random()  # the generators are left in the same state
+    assert drawn.count("ahead") > 5 * drawn.count("behind")  # the weights say 10 times

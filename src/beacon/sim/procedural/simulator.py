@@ -57,6 +57,18 @@ def scene_seed(seed: int, scene_id: str) -> int:
     return int.from_bytes(digest[:8], "little") >> 1
 
 
+def cumulative_weights(weights: np.ndarray) -> list[float]:
+    """The normalised cumulative weights that :func:`weighted_draw` reads."""
+    cdf = np.cumsum(weights)
+    return (cdf / cdf[-1]).tolist()
+
+
+def weighted_draw(rng: np.random.Generator, options: Sequence, cdf: list[float]):
+    """``rng.choice(options, p=weights)`` as that method draws it — one uniform against the cumulative weights —
+    without its checks of ``p`` on every draw: the same option and the same state of ``rng`` after it."""
+    return options[bisect.bisect_right(cdf, rng.random())]
+
+
 class ProceduralSimulator:
     """Procedural houses with furniture and pedestrians; deterministic from ``seed``."""
 
@@ -212,15 +224,12 @@ class ProceduralSimulator:
         relations = list(FAMILY)
         weights = np.array([RELATION_WEIGHTS[r] for r in relations])
         weights /= weights.sum()
-        cdf = np.cumsum(weights)
-        cdf = (cdf / cdf[-1]).tolist()
+        cdf = cumulative_weights(weights)
         chosen: list[Episode] = []
         for _ in range(self.instructions_per_observation * 12):
             if len(chosen) == self.instructions_per_observation:
                 break
-            # rng.choice(relations, p=weights) drawn as that method draws it (one uniform against the cumulative
-            # weights), without its checks of p on every draw
-            relation = relations[bisect.bisect_right(cdf, rng.random())]
+            relation = weighted_draw(rng, relations, cdf)
             candidate = generator.candidate(relation)
             if candidate is None:
                 continue
