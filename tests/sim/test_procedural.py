@@ -393,8 +393,9 @@ def test_a_clearance_within_a_horizon_is_exact_and_one_beyond_stays_beyond(horiz
 
 @pytest.mark.parametrize("radius", [0.18, 0.35])
 def test_free_is_a_clearance_beyond_the_radius_at_the_edges_of_every_footprint(radius: float) -> None:
-    """is_free measures a footprint only near it; at points just inside and just outside each footprint's grown
-    edge and corner (and a dense grid) it must still say what the full clearance says."""
+    """is_free measures a footprint only near it; at points a hair inside and outside the radius from each
+    footprint's edges and corner, 1 mm beyond it, and random points, it must still say what the full clearance says;
+    a radius that is not a distance is refused."""
     scene = generate_scene(4)
     s = scene.static
     rng = np.random.default_rng(1)
@@ -411,6 +412,8 @@ def test_free_is_a_clearance_beyond_the_radius_at_the_edges_of_every_footprint(r
     expected = scene.static_clearance(points) > radius
     assert expected.any() and (~expected).any()
     np.testing.assert_array_equal(scene.is_free(points, radius), expected)
+    with pytest.raises(ValueError, match="radius"):
+        scene.is_free(points, float("nan"))
 
 
 def test_a_weighted_draw_is_the_draw_of_rng_choice_with_those_weights() -> None:

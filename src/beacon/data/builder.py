@@ -31,6 +31,8 @@ from beacon.data.store import MANIFEST, SCHEMA_VERSION, encode_item, item_digest
 GENERATOR_VERSION = "procedural-7"  # bump whenever generated content changes for the same config
 SPLITS = ("train", "val")
 _SIMULATORS: dict[str, Any] = {}
+#: How the build's worker processes start: forked on Linux (the simulator and torch come imported), else the default.
+START_METHOD = "fork" if sys.platform.startswith("linux") else None
 
 
 #: Keys of the data config that say where a dataset goes and how fast it is built, not what it holds.
@@ -157,7 +159,7 @@ def _read_back(split_dir: str, start: int, stop: int) -> tuple[list[dict], Count
 
     observations, rejected, pedestrians, invalid_depth = [], Counter(), 0, 0
     dataset = StreamingDataset(split_dir)
-    for i in range(start, stop):  # not len(dataset): under DDP that is one rank's share
+    for i in range(start, stop):
         item = dataset[i]
         meta = json.loads(item["meta"])
         rejected.update(meta["rejected"])
@@ -181,13 +183,12 @@ def _describe(split_dir: Path, workers: int = 1) -> dict[str, Any]:
     and chunk files shared out among ``workers`` processes."""
     index = json.loads((split_dir / "index.json").read_text())
     files = [split_dir / c["filename"] for c in index["chunks"]]
-    total = sum(c["chunk_size"] for c in index["chunks"])
+    total = sum(c["chunk_size"] for c in index["chunks"])  # not len(StreamingDataset): under DDP one rank's share
     pieces = max(1, min(total, 2 * workers))  # ranges of items, a few per worker so that they finish together
     bounds = [total * k // pieces for k in range(pieces + 1)]
     ranges = [(str(split_dir), a, b) for a, b in itertools.pairwise(bounds)]
     if workers > 1:
-        method = "fork" if sys.platform.startswith("linux") else "spawn"
-        with multiprocessing.get_context(method).Pool(workers) as pool:
+        with multiprocessing.get_context(START_METHOD).Pool(workers) as pool:
             hashes = pool.map_async(sha256_file, files)
             parts = pool.starmap(_read_back, ranges)
             digests = hashes.get()
@@ -268,7 +269,7 @@ def build(data: DictConfig) -> dict[str, Any]:
             chunk_bytes=str(data.chunk_bytes),
             num_workers=int(data.num_workers),
             verbose=True,
-            start_method="fork" if sys.platform.startswith("linux") else None,
+            start_method=START_METHOD,
         )
         info = _describe(staging, int(data.num_workers))
         info["build_seconds"] = round(time.perf_counter() - started, 1)

@@ -139,15 +139,15 @@ def traversability_estimate(
         obstacle = (height > config.floor_tolerance_m) & (height <= config.obstacle_max_height_m)
         counted = (depth > 0) & (on_floor | obstacle)  # the points that can mark a cell (ceilings cannot)
         points = points[counted].numpy().astype(np.float64)  # (P, 3), observation after observation
-        on_floor = on_floor[counted].numpy()
+        floor_point = on_floor[counted].numpy()  # (P,): the rest of the counted points are obstacles
         ends = np.cumsum(counted.flatten(1).sum(dim=1).numpy())[:-1]  # where each observation's points end
         per_pose = np.split(points[:, :2], ends)
         world = np.concatenate([pose.agent_to_world(xy) for xy, (_, pose) in zip(per_pose, group, strict=True)])
         xy = reference.world_to_agent(world)
         flat, valid = grid.flat_index(torch.from_numpy(xy))
         flat, valid = flat.numpy(), valid.numpy()
-        free[flat[valid & on_floor]] = True
-        blocked[flat[valid & ~on_floor]] = True
+        free[flat[valid & floor_point]] = True
+        blocked[flat[valid & ~floor_point]] = True
     radius = math.ceil(config.agent_radius_m / grid.cell_m - 1e-9)
     offsets = np.arange(-radius, radius + 1)
     disk = (offsets[:, None] ** 2 + offsets[None, :] ** 2) <= radius**2

@@ -295,8 +295,9 @@ class Renderer:
         tan_x = (edges[None] - intrinsics[:, 0, 2, None]) / intrinsics[:, 0, 0, None]  # (C, count + 1): x/z
         tan_y = (edges[None] - intrinsics[:, 1, 2, None]) / intrinsics[:, 1, 1, None]
 
-        # Every ray meets the floor or the ceiling, so no hit of a tile lies beyond its rays' furthest plane hit; a
-        # primitive whose nearest corner is further (z is the hit parameter t, linear over a box) cannot be seen.
+        # Every ray that is not level meets the floor or the ceiling, so no hit of a tile lies beyond its rays'
+        # furthest plane hit (infinite for a tile with a level ray: nothing culled); a primitive whose nearest
+        # corner is further (z is the hit parameter t, linear over a box) cannot be seen.
         tile_origin = origin[tile_camera]
         reach = torch.minimum(*_plane_hits(tile_origin, rays)).amax(dim=1)  # (T,)
         reach = (reach * (1 + 1e-4) + 1e-3).view(cameras, count * count, 1)  # with a margin for rounding
@@ -332,16 +333,16 @@ class Renderer:
             tiles, longest = tiles + 1, count
         return order, [*chunks, tiles]
 
-    def _in_passes(self, origin, rays, visible, hits) -> tuple[torch.Tensor, ...]:
+    def _in_passes(self, origin, rays, visible, trace_pass) -> tuple[torch.Tensor, ...]:
         """Trace each tile's rays (T, R, 3) from its origin (T, 3) against its visible primitives of one kind
-        (T, N), in the passes of ``_passes``. ``hits(origin, rays, indices, real)`` traces a pass against its padded
-        lists (T', K) and gives t, the hit's position in the list and one more field, each (T', R).
+        (T, N), in the passes of ``_passes``. ``trace_pass(origin, rays, indices, real)`` traces a pass against its
+        padded lists (T', K) and gives t, the hit's position in the list and one more field, each (T', R).
         -> t, the hit primitive's index into N and that field, each (T, R)."""
         order, chunks = self._passes(visible.sum(dim=1), rays.shape[1])
         passes = []
         for chunk in order.split(chunks):
             indices, real = _padded_lists(visible[chunk])
-            t, position, field = hits(origin[chunk], rays[chunk], indices, real)
+            t, position, field = trace_pass(origin[chunk], rays[chunk], indices, real)
             passes.append((t, indices.gather(1, position) if indices.shape[1] else position, field))
         out = []
         for part in zip(*passes, strict=True):

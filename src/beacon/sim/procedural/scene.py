@@ -136,6 +136,8 @@ class Scene:
         """(N, 2) -> (N,) bool: an agent of ``radius`` can stand there (static structure only) — inside the house
         and ``static_clearance(xy) > radius`` — with each footprint measured only at the points inside its bounding
         box grown by ``radius`` (the others are further from it than that)."""
+        if not radius >= 0:
+            raise ValueError(f"an agent's radius is a distance ≥ 0, got {radius}")
         xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
         s = self.static
         reach = radius + 1e-6  # a margin over rounding: a point outside every grown box is free by more than it
