@@ -305,13 +305,24 @@ def _same_samples_in_observation_order(a, b) -> None:
 def test_a_split_read_back_by_several_processes_is_described_as_the_build_wrote_it(tiny_dataset, workers) -> None:
     from pathlib import Path
 
-    from beacon.data.builder import _describe
+    from litdata import StreamingDataset
 
+    from beacon.data.builder import _describe
+    from beacon.data.store import item_digest
+
+    split = Path(tiny_dataset) / "train"
+    described = _describe(split, workers)
+    # Independently: every stored item read in index order, every chunk file hashed whole.
+    index = json.loads((split / "index.json").read_text())
+    dataset = StreamingDataset(str(split))
+    items = [dataset[i] for i in range(sum(c["chunk_size"] for c in index["chunks"]))]
+    assert [(o["observation_id"], o["sha256"]) for o in described["observations"]] == [
+        (item["observation_id"], item_digest(item)) for item in items
+    ]
+    assert described["samples"] == 72 == sum(len(json.loads(item["meta"])["records"]) for item in items)
+    assert [c["sha256"] for c in described["chunks"]] == [
+        hashlib.sha256((split / c["filename"]).read_bytes()).hexdigest() for c in index["chunks"]
+    ]
     written = dict(read_manifest(tiny_dataset)["splits"]["train"])
     written.pop("build_seconds")
-    described = _describe(Path(tiny_dataset) / "train", workers)
-    assert described == written
-    assert [o["observation_id"] for o in described["observations"]] == [
-        o["observation_id"] for o in written["observations"]
-    ]
-    assert described["samples"] == 72 and len(described["chunks"]) >= 1
+    assert described == written  # what the build wrote, with its own number of processes

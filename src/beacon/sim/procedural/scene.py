@@ -119,18 +119,15 @@ class Scene:
         gap = np.maximum(np.maximum(s.box_min[:, :2] - high, low - s.box_max[:, :2]), 0.0)
         near_boxes = np.linalg.norm(gap, axis=1) <= horizon
         lo, hi = s.box_min[None, near_boxes, :2], s.box_max[None, near_boxes, :2]
-        beyond = np.maximum(lo - xy[:, None], xy[:, None] - hi)  # (N, B, 2) per axis, < 0 inside the box's span
-        box_distance = np.linalg.norm(np.maximum(beyond, 0.0), axis=2) + np.minimum(beyond.max(axis=2), 0.0)  # (N, B)
+        box_distance = _box_distance(xy[:, None], lo, hi)  # (N, B)
         distance = box_distance.min(axis=1) if box_distance.shape[1] else np.full(len(xy), np.inf)
         gap = np.maximum(np.maximum(s.cyl_center - high, low - s.cyl_center), 0.0)
         near_cylinders = np.linalg.norm(gap, axis=1) - s.cyl_radius <= horizon
         if near_cylinders.any():
             centre, radius = s.cyl_center[near_cylinders], s.cyl_radius[near_cylinders]
-            cyl = np.linalg.norm(xy[:, None] - centre[None], axis=2) - radius[None]
+            cyl = _cylinder_distance(xy[:, None], centre[None], radius[None])  # (N, C)
             distance = np.minimum(distance, cyl.min(axis=1))
-        width, depth = self.layout.width, self.layout.depth
-        in_house = (xy[:, 0] > 0) & (xy[:, 0] < width) & (xy[:, 1] > 0) & (xy[:, 1] < depth)
-        return np.where(in_house, distance, -1.0)
+        return np.where(self._in_house(xy), distance, -1.0)
 
     def is_free(self, xy: np.ndarray, radius: float = AGENT_RADIUS) -> np.ndarray:
         """(N, 2) -> (N,) bool: an agent of ``radius`` can stand there (static structure only) — inside the house
@@ -141,21 +138,22 @@ class Scene:
         xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
         s = self.static
         reach = radius + 1e-6  # a margin over rounding: a point outside every grown box is free by more than it
-        width, depth = self.layout.width, self.layout.depth
-        free = (xy[:, 0] > 0) & (xy[:, 0] < width) & (xy[:, 1] > 0) & (xy[:, 1] < depth)
+        free = self._in_house(xy)
         lo, hi = s.box_min[:, :2], s.box_max[:, :2]
         x, y = xy[:, 0, None], xy[:, 1, None]  # (N, 1): the footprints' (N, B) planes per axis
         near = (x > lo[:, 0] - reach) & (x < hi[:, 0] + reach) & (y > lo[:, 1] - reach) & (y < hi[:, 1] + reach)
         point, box = np.nonzero(near)
-        beyond = np.maximum(lo[box] - xy[point], xy[point] - hi[box])  # as static_clearance measures it
-        distance = np.linalg.norm(np.maximum(beyond, 0.0), axis=1) + np.minimum(beyond.max(axis=1), 0.0)
-        free[point[distance <= radius]] = False
+        free[point[_box_distance(xy[point], lo[box], hi[box]) <= radius]] = False
         half = s.cyl_radius + reach
         near = (np.abs(x - s.cyl_center[:, 0]) < half) & (np.abs(y - s.cyl_center[:, 1]) < half)
         point, cylinder = np.nonzero(near)
-        distance = np.linalg.norm(xy[point] - s.cyl_center[cylinder], axis=1) - s.cyl_radius[cylinder]
+        distance = _cylinder_distance(xy[point], s.cyl_center[cylinder], s.cyl_radius[cylinder])
         free[point[distance <= radius]] = False
         return free
+
+    def _in_house(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) -> (N,) bool: strictly inside the house's outline."""
+        return (xy[:, 0] > 0) & (xy[:, 0] < self.layout.width) & (xy[:, 1] > 0) & (xy[:, 1] < self.layout.depth)
 
     def pedestrian_primitives(self, timestep: int) -> tuple[np.ndarray, ...]:
         """Cylinders of every pedestrian at ``timestep``: centre (2P, 2), radius, z range, colour, instance."""
@@ -193,6 +191,18 @@ class Scene:
         a, b = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
         centres = np.stack([(a + 0.5) * cell_m, (b + 0.5) * cell_m], axis=-1).reshape(-1, 2)
         return self.is_free(centres, radius).reshape(nx, ny)
+
+
+def _box_distance(xy: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Signed distance from points to axis-aligned footprints, over the last axis (x, y): ≤ 0 inside.
+    xy, lo, hi broadcast to (..., 2) -> (...)."""
+    beyond = np.maximum(lo - xy, xy - hi)  # per axis, < 0 inside the box's span
+    return np.linalg.norm(np.maximum(beyond, 0.0), axis=-1) + np.minimum(beyond.max(axis=-1), 0.0)
+
+
+def _cylinder_distance(xy: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Signed distance from points to circular footprints: xy, centre (..., 2), radius (...) broadcast -> (...)."""
+    return np.linalg.norm(xy - centre, axis=-1) - radius
 
 
 def _place_furniture(layout: Layout, rng: np.random.Generator) -> list[SceneObject]:

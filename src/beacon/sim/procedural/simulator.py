@@ -187,14 +187,13 @@ class ProceduralSimulator:
         from_start = geodesic_distance(free, np.array(self._cell(position, free)), WORLD_CELL).numpy()
         bound = self.grid.extent_m - self.grid.cell_m
 
-        # Every world cell's centre (A, B, 2) and whether it can be a target at all from this start: inside the local
-        # grid, reachable, not too near. A snap then only measures the cells of its window.
+        # Every world cell's centre (x and y, each (A, B)) and whether it can be a target at all from this start:
+        # inside the local grid, reachable, not too near. A snap then only measures the cells of its window.
         a, b = np.meshgrid(np.arange(free.shape[0]), np.arange(free.shape[1]), indexing="ij")
-        centres = (np.stack([a, b], axis=-1) + 0.5) * WORLD_CELL
-        local = start.world_to_agent(centres)
+        centres_x, centres_y = (a + 0.5) * WORLD_CELL, (b + 0.5) * WORLD_CELL
+        local = start.world_to_agent(np.stack([centres_x, centres_y], axis=-1))
         targetable = np.maximum(np.abs(local[..., 0]), np.abs(local[..., 1])) < bound
         targetable &= np.isfinite(from_start)
-        centres_x, centres_y = np.ascontiguousarray(centres[..., 0]), np.ascontiguousarray(centres[..., 1])
         dx, dy = centres_x - position[0], centres_y - position[1]
         targetable &= np.sqrt(dx * dx + dy * dy) >= MIN_TARGET_DISTANCE  # the norm, per axis
 
