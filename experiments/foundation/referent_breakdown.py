@@ -1,0 +1,126 @@
+"""Where a referent model's landmark shortfall lies: finding the named object, or placing the target once found.
+
+Splits the val split's landmark samples of a ``fusion=referent`` checkpoint three ways:
+
+- **located**: the referent head's first slot within 1 m of the first named object (``referent.located``);
+- **seen**: how many of the four views' pixels show the named object's category (the stored ``category`` map)
+  on a surface within ``--radius`` metres (agent-frame x, y) of its centre: 0 means the views do not see it at all
+  (an occluded or out-of-range referent), which no head can locate from the images;
+- **distance** from the agent to the named object's centre.
+
+For each part it prints and writes the share of samples, how often the head located the object, and GeoAcc@1 m
+and the GeoAcc mean over the three thresholds (docs/metrics.md)::
+
+    python experiments/foundation/referent_breakdown.py runs/<run>/stage2/checkpoints/last.ckpt --out FILE.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from beacon.data.construction import CATEGORY_NAMES
+from beacon.data.datamodule import collate
+from beacon.geometry import unproject_depth
+from beacon.lit.checkpoint import stage2_and_split
+from beacon.metrics.evaluation import predict
+from beacon.metrics.navigation import THRESHOLDS, per_sample
+
+#: Bins of the seen-pixel count (lower edges): not seen, glimpsed, seen.
+SEEN_BINS = (0, 1, 50, 200)
+#: Bins of the agent's distance to the named object, metres.
+DISTANCE_BINS_M = (0.0, 2.0, 3.5, 5.0, 10.0)
+
+
+def named_category(instruction: str) -> int:
+    """The stored ``category`` map's number (1-based, :data:`CATEGORY_NAMES`) of the first category the
+    instruction names ("armchair" before "chair" where both match at one place)."""
+    found = [
+        (match.start(), -len(name), k + 1)
+        for k, name in enumerate(CATEGORY_NAMES)
+        for match in re.finditer(rf"\b{re.escape(name)}\b", instruction)
+    ]
+    if not found:
+        raise ValueError(f"no catalogue category in {instruction!r}")
+    return min(found)[2]
+
+
+def seen_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> np.ndarray:
+    """(len(rows),) per sample the number of pixels of its first named object's category, with valid depth, within
+    ``radius_m`` of that object's centre (agent x, y)."""
+    counts = []
+    for start in range(0, len(rows), 32):
+        chunk = rows[start : start + 32]
+        items = [dataset[k] for k in chunk]
+        batch = collate(items)
+        points = unproject_depth(batch["depth"].float(), batch["intrinsics"], batch["cam_to_agent"])  # (B,V,H,W,3)
+        category = torch.from_numpy(np.stack([item["category"] for item in items])).long()  # (B, V, H, W)
+        named = torch.tensor([named_category(item["instruction"]) for item in items])
+        centres = torch.tensor([referred[k][0] for k in chunk], dtype=points.dtype)  # (B, 2)
+        near = torch.linalg.vector_norm(points[..., :2] - centres[:, None, None, None], dim=-1) <= radius_m
+        shows = (category == named[:, None, None, None]) & (batch["depth"] > 0)
+        counts += (near & shows).flatten(1).sum(1).tolist()
+    return np.asarray(counts)
+
+
+def summary(mask: np.ndarray, located: np.ndarray, hits: dict[str, np.ndarray]) -> dict[str, float]:
+    """Share of the landmark samples in ``mask``, and their located and GeoAcc percentages."""
+    n = int(mask.sum())
+    if n == 0:
+        return {"count": 0}
+    geo = np.stack([hits[f"geo_acc@{t}"][mask] for t in THRESHOLDS])
+    return {
+        "count": n,
+        "located": 100.0 * float(located[mask].mean()),
+        "geo_acc@1.0": 100.0 * float(hits["geo_acc@1.0"][mask].mean()),
+        "geo_acc_mean": 100.0 * float(geo.mean()),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", type=Path)
+    parser.add_argument("--data", default="data/procedural")
+    parser.add_argument("--radius", type=float, default=1.0)
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args()
+    module, dataset = stage2_and_split(args.checkpoint, args.data, "val")
+    model = module.model
+    result = predict(model, dataset)
+    referred = result["referred_xy"]
+    rows = [k for k, family in enumerate(result["family"]) if family == "landmark" and referred[k]]
+    hits = per_sample(result["pred"][rows], result["target"][rows], result["traversable"][rows], module.grid)
+    first = torch.tensor([referred[k][0] for k in rows], dtype=torch.float32)
+    located = (torch.linalg.vector_norm(result["located"][rows] - first, dim=-1) <= 1.0).numpy()
+    seen = seen_pixels(dataset, rows, referred, args.radius)
+    everything = np.ones(len(rows), dtype=bool)
+    report: dict[str, object] = {
+        "checkpoint": str(args.checkpoint),
+        "radius_m": args.radius,
+        "landmark": summary(everything, located, hits),
+        "located": summary(located, located, hits),
+        "not_located": summary(~located, located, hits),
+    }
+    edges = (*SEEN_BINS, np.inf)
+    for low, high in itertools.pairwise(edges):
+        name = f"seen_{low}" if high == low + 1 else f"seen_{low}_to_{high if np.isfinite(high) else 'more'}"
+        part = (seen >= low) & (seen < high)
+        report[name] = summary(part, located, hits)
+        report[name + "_located"] = summary(part & located, located, hits)
+    distance = torch.linalg.vector_norm(first, dim=-1).numpy()
+    for low, high in itertools.pairwise(DISTANCE_BINS_M):
+        report[f"distance_{low:g}_to_{high:g}_m"] = summary((distance >= low) & (distance < high), located, hits)
+    for key, value in report.items():
+        print(key, value)
+    if args.out:
+        args.out.write_text(json.dumps(report, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
