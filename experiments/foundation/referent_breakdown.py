@@ -26,7 +26,6 @@ import numpy as np
 import torch
 
 from beacon.data.construction import CATEGORY_NAMES
-from beacon.data.datamodule import collate
 from beacon.geometry import unproject_depth
 from beacon.lit.checkpoint import stage2_and_split
 from beacon.metrics.evaluation import predict
@@ -58,13 +57,15 @@ def seen_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> np
     for start in range(0, len(rows), 32):
         chunk = rows[start : start + 32]
         items = [dataset[k] for k in chunk]
-        batch = collate(items)
-        points = unproject_depth(batch["depth"].float(), batch["intrinsics"], batch["cam_to_agent"])  # (B,V,H,W,3)
+        depth, intrinsics, cam_to_agent = (
+            torch.from_numpy(np.stack([item[key] for item in items])) for key in ("depth", "intrinsics", "cam_to_agent")
+        )
+        points = unproject_depth(depth.float(), intrinsics, cam_to_agent)  # (B, V, H, W, 3)
         category = torch.from_numpy(np.stack([item["category"] for item in items])).long()  # (B, V, H, W)
         named = torch.tensor([named_category(item["instruction"]) for item in items])
         centres = torch.tensor([referred[k][0] for k in chunk], dtype=points.dtype)  # (B, 2)
         near = torch.linalg.vector_norm(points[..., :2] - centres[:, None, None, None], dim=-1) <= radius_m
-        shows = (category == named[:, None, None, None]) & (batch["depth"] > 0)
+        shows = (category == named[:, None, None, None]) & (depth > 0)
         counts += (near & shows).flatten(1).sum(1).tolist()
     return np.asarray(counts)
 

@@ -1,0 +1,73 @@
+"""experiments/foundation/referent_breakdown.py: the named category, the seen-pixel count and the per-part figures."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
+
+from referent_breakdown import named_category, seen_pixels, summary
+
+from beacon.data.construction import CATEGORY_NAMES
+
+
+def _number(name: str) -> int:
+    return CATEGORY_NAMES.index(name) + 1
+
+
+def test_the_first_named_category_is_found_whole_word_and_longest_first():
+    assert named_category("stand behind the brown chair") == _number("chair")
+    assert named_category("go to the left of the red armchair") == _number("armchair")
+    assert named_category("stand in front of the tv stand") == _number("tv stand")
+    assert named_category("walk between the lamp and the black table") == _number("lamp")
+    with pytest.raises(ValueError, match="no catalogue category"):
+        named_category("turn left and walk 2 meters")
+
+
+def _item(instruction: str, category: np.ndarray, depth: np.ndarray) -> dict:
+    """One view looking along the agent's +x axis from the origin (camera x right, y down, z forward)."""
+    height, width = depth.shape
+    intrinsics = np.array([[2.0, 0.0, width / 2], [0.0, 2.0, height / 2], [0.0, 0.0, 1.0]])
+    cam_to_agent = np.array([[0.0, 0.0, 1.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 1.0], [0, 0, 0, 1.0]])
+    return {
+        "instruction": instruction,
+        "depth": depth[None].astype(np.float32),
+        "intrinsics": intrinsics[None].astype(np.float32),
+        "cam_to_agent": cam_to_agent[None].astype(np.float32),
+        "category": category[None].astype(np.uint8),
+    }
+
+
+def test_seen_pixels_count_the_named_category_with_depth_near_the_object():
+    category = np.zeros((4, 4), dtype=np.uint8)
+    category[:, :2] = _number("chair")
+    category[:, 2:] = _number("table")
+    depth = np.full((4, 4), 2.0)
+    depth[0, 0] = 0.0  # a chair pixel without depth
+    dataset = [_item("stand behind the brown chair", category, depth), _item("go past the table", category, depth)]
+    near = [[[2.0, 0.0]], [[2.0, 0.0]]]
+    # every pixel lies at 2 m ahead, within 2 m of the agent's side: a 3 m radius reaches them all
+    assert seen_pixels(dataset, [0, 1], near, 3.0).tolist() == [7, 8]
+    far = [[[-5.0, 0.0]], [[-5.0, 0.0]]]
+    assert seen_pixels(dataset, [0, 1], far, 3.0).tolist() == [0, 0]
+    assert seen_pixels(dataset, [1], near, 3.0).tolist() == [8]  # rows index the dataset
+
+
+def test_summary_matches_a_count_by_hand():
+    mask = np.array([True, True, False, True])
+    located = np.array([True, False, True, True])
+    hits = {
+        "geo_acc@0.5": np.array([True, False, True, False]),
+        "geo_acc@1.0": np.array([True, False, True, True]),
+        "geo_acc@1.5": np.array([True, True, True, True]),
+    }
+    got = summary(mask, located, hits)
+    assert got["count"] == 3
+    assert got["located"] == pytest.approx(200 / 3)
+    assert got["geo_acc@1.0"] == pytest.approx(200 / 3)
+    assert got["geo_acc_mean"] == pytest.approx(100 * (1 + 2 + 3) / 9)
+    assert summary(np.zeros(4, dtype=bool), located, hits) == {"count": 0}
