@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import re
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +28,9 @@ from beacon.data.construction import CATEGORY_NAMES
 from beacon.geometry import unproject_depth
 from beacon.lit.checkpoint import stage2_and_split
 from beacon.metrics.evaluation import predict
+from beacon.metrics.located import located_hits
 from beacon.metrics.navigation import THRESHOLDS, per_sample
+from beacon.sim.procedural.catalogue import first_named_category
 
 #: Bins of the seen-pixel count (lower edges): not seen, glimpsed, seen.
 SEEN_BINS = (0, 1, 50, 200)
@@ -39,15 +40,11 @@ DISTANCE_BINS_M = (0.0, 2.0, 3.5, 5.0, 10.0)
 
 def named_category(instruction: str) -> int:
     """The stored ``category`` map's number (1-based, :data:`CATEGORY_NAMES`) of the first category the
-    instruction names ("armchair" before "chair" where both match at one place)."""
-    found = [
-        (match.start(), -len(name), k + 1)
-        for k, name in enumerate(CATEGORY_NAMES)
-        for match in re.finditer(rf"\b{re.escape(name)}\b", instruction)
-    ]
-    if not found:
+    instruction names."""
+    name = first_named_category(instruction)
+    if name is None:
         raise ValueError(f"no catalogue category in {instruction!r}")
-    return min(found)[2]
+    return CATEGORY_NAMES.index(name) + 1
 
 
 def seen_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> np.ndarray:
@@ -92,13 +89,11 @@ def main() -> None:
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     module, dataset = stage2_and_split(args.checkpoint, args.data, "val")
-    model = module.model
-    result = predict(model, dataset)
+    result = predict(module.model, dataset)
     referred = result["referred_xy"]
-    rows = [k for k, family in enumerate(result["family"]) if family == "landmark" and referred[k]]
+    rows, within = located_hits(result["located"], referred, 1.0)  # the samples that name an object: landmark
+    located = within.numpy()
     hits = per_sample(result["pred"][rows], result["target"][rows], result["traversable"][rows], module.grid)
-    first = torch.tensor([referred[k][0] for k in rows], dtype=torch.float32)
-    located = (torch.linalg.vector_norm(result["located"][rows] - first, dim=-1) <= 1.0).numpy()
     seen = seen_pixels(dataset, rows, referred, args.radius)
     everything = np.ones(len(rows), dtype=bool)
     report: dict[str, object] = {
@@ -114,7 +109,7 @@ def main() -> None:
         part = (seen >= low) & (seen < high)
         report[name] = summary(part, located, hits)
         report[name + "_located"] = summary(part & located, located, hits)
-    distance = torch.linalg.vector_norm(first, dim=-1).numpy()
+    distance = np.array([np.hypot(*referred[k][0]) for k in rows])
     for low, high in itertools.pairwise(DISTANCE_BINS_M):
         report[f"distance_{low:g}_to_{high:g}_m"] = summary((distance >= low) & (distance < high), located, hits)
     for key, value in report.items():

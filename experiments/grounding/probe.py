@@ -53,7 +53,7 @@ from beacon.models.loss.referent_cross_entropy import referent_loss
 from beacon.models.loss.region_bce import RegionBCELoss
 from beacon.models.vlm.tiny import language_config
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
-from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_named_category
 
 #: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M,
 #: whether any pixel landed there, (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only,
@@ -297,12 +297,6 @@ class Probe(nn.Module):
         if isinstance(fused, FusionOutput):
             return HeadOutput("heatmap", logits=fused.logits, referent=fused.referent)
         return HeadOutput("heatmap", logits=fused)
-
-
-def first_named_category(instruction: str) -> str | None:
-    """The catalogue category an instruction names first ("between the red sofa and the lamp" -> "sofa"), or None."""
-    found = [(m.start(), c.name) for c in CATEGORIES if (m := re.search(rf"\b{c.name}\b", instruction))]
-    return min(found)[1] if found else None
 
 
 def located_by_category(located: torch.Tensor, samples: list[dict]) -> dict:

@@ -19,7 +19,7 @@ def _number(name: str) -> int:
     return CATEGORY_NAMES.index(name) + 1
 
 
-def test_the_first_named_category_is_found_whole_word_and_longest_first():
+def test_the_first_named_category_is_found_whole_word_and_numbered_as_the_category_map():
     assert named_category("stand behind the brown chair") == _number("chair")
     assert named_category("go to the left of the red armchair") == _number("armchair")
     assert named_category("stand in front of the tv stand") == _number("tv stand")

@@ -119,14 +119,6 @@ def test_a_subset_keeps_the_first_samples_and_the_observations_they_own() -> Non
     assert first["bev"].tolist() == [0.0, 1.0]
 
 
-def test_the_first_named_category_is_the_earliest_whole_word_match() -> None:
-    from probe import first_named_category
-
-    assert first_named_category("go between the red armchair and the chair") == "armchair"
-    assert first_named_category("stand left of the black tv stand") == "tv stand"
-    assert first_named_category("turn left and move forward 2 meters") is None
-
-
 def test_located_by_category_counts_each_named_objects_samples() -> None:
     from probe import located_by_category
 

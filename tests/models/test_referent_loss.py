@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from beacon.metrics.located import located_share, located_xy
+from beacon.metrics.located import located_hits, located_share, located_xy
 from beacon.models.kinds import HeadOutput, Referent
 from beacon.models.loss.referent_cross_entropy import referent_loss
 from beacon.models.loss.region_bce import RegionBCELoss
@@ -116,3 +116,7 @@ def test_located_is_the_most_likely_cell_and_the_share_counts_hits_within_the_ra
     share = located_share(torch.tensor([[-0.5, 0.0], [1.5, 0.0], [0.0, 0.0]]), [[[0.1, 0.0]], [[-1.0, 0.0]], []], 1.0)
     assert share == pytest.approx(50.0)
     assert math.isnan(located_share(torch.zeros(1, 2), [[]], 1.0))
+    points = torch.tensor([[-0.5, 0.0], [1.5, 0.0], [0.0, 0.0]])
+    rows, hits = located_hits(points, [[[0.1, 0.0]], [[-1.0, 0.0]], []], 1.0)
+    assert rows == [0, 1] and hits.tolist() == [True, False]
+    assert located_hits(torch.zeros(1, 2), [None], 1.0)[0] == []

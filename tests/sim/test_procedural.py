@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from beacon.sim.procedural import ProceduralSimulator
-from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_named_category
 from beacon.sim.procedural.instructions import FAMILY, template_count
 from beacon.sim.procedural.renderer import Renderer, RigSpec, _outside_tiles
 from beacon.sim.procedural.scene import AGENT_RADIUS, generate_scene
@@ -428,3 +428,9 @@ def test_a_weighted_draw_is_the_draw_of_rng_choice_with_those_weights() -> None:
     assert drawn == [str(numpy_own.choice(options, p=weights)) for _ in range(2000)]
     assert ours.random() == numpy_own.random()  # the generators are left in the same state
     assert drawn.count("ahead") > 5 * drawn.count("behind")  # the weights say 10 times
+
+
+def test_the_first_named_category_is_the_earliest_whole_word_match() -> None:
+    assert first_named_category("go between the red armchair and the chair") == "armchair"
+    assert first_named_category("stand left of the black tv stand") == "tv stand"
+    assert first_named_category("turn left and move forward 2 meters") is None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 #: Named colours (linear RGB in [0, 1]) used for furniture; names appear in instructions.
@@ -70,3 +71,10 @@ CATEGORIES: tuple[Category, ...] = (
 )
 
 CATEGORY_BY_NAME: dict[str, Category] = {c.name: c for c in CATEGORIES}
+
+
+def first_named_category(instruction: str) -> str | None:
+    """The catalogue category an instruction names first ("between the red sofa and the lamp" -> "sofa"), whole
+    words only ("armchair" is not "chair", "stand behind" not "tv stand"), or None."""
+    found = [(m.start(), c.name) for c in CATEGORIES if (m := re.search(rf"\b{c.name}\b", instruction))]
+    return min(found)[1] if found else None
