@@ -22,6 +22,10 @@ init_from: null
 dense_weight: 1.0
 # The weight of the patches that show no furniture (about 92% of them) in that objective, furniture patches weighing 1.
 dense_none_weight: 1.0
+# Weight of the grounding loss: where a question names one piece, the first attention head of the language model's
+# last layer learns to look at that piece's image tokens (beacon.foundation.vlm.VLMPretraining.grounding_loss; 0
+# turns it off).
+grounding_weight: 0.0
 train_set:           # 800 scenes × 6 poses = 4 800 observations, 8 questions each
   split: pretrain
   scenes: 800

@@ -155,6 +155,7 @@ def vlm_task(cfg: DictConfig, cache: Path) -> Task:
         _optim(cfg),
         float(spec.dense_weight),
         float(spec.dense_none_weight),
+        float(spec.grounding_weight),
     )
     if spec.init_from:
         module.load_hf(_model_folder(str(spec.init_from)))
@@ -163,6 +164,7 @@ def vlm_task(cfg: DictConfig, cache: Path) -> Task:
         scores = {
             "exact_match": module.exact_match(views["test"], test_qa),
             "pointing": module.pointing(views["test"], test_qa),
+            "piece_attention": module.piece_attention(views["test"], test_qa),
             "majority_answer": majority(test_qa),
             "test_questions": len(test_qa),
         }

@@ -7,7 +7,9 @@ observation and several questions about it, a conversation:
 
     <s> front <IMG>×n left <IMG>×n back <IMG>×n right <IMG>×n question : {q1} answer : {a1} </s> question : …
 
-with the language-modelling loss on the answers and their ``</s>``. It is measured one question at a time
+with the language-modelling loss on the answers and their ``</s>``, and optionally a grounding loss on one attention
+head (:meth:`VLMPretraining.grounding_loss`): where a question names one piece, the head learns to look at that
+piece's image tokens — what a real VLM's grounding data teaches it. It is measured one question at a time
 (single-turn prompts ending in ``answer :``): exact match by kind, teacher-forced (every answer token the most
 likely one, which is what greedy decoding would write), and for pointing the decoded point inside the piece's mask.
 """
@@ -28,6 +30,11 @@ from torch.utils.data import Dataset
 
 from beacon.foundation.curve import Curve
 from beacon.foundation.grounded_qa import ANSWER, KINDS, QA, QUESTION, WORDS, in_mask
+
+#: The kinds of question whose answer is about the one piece ``QA.slot`` the question names.
+GROUNDED_KINDS = ("point", "view", "where", "colour", "category")
+#: The attention head the grounding loss supervises: the first head of the language model's last layer.
+GROUNDING_HEAD = 0
 from beacon.foundation.grounded_views import CATEGORY_NAMES, COLOUR_NAMES, GroundedViews
 from beacon.lit.schedule import warmup_cosine
 from beacon.models.pos3d.none import NoPositionEncoding3D
@@ -133,19 +140,29 @@ class VLMPretraining(L.LightningModule):
     ``dense_weight`` × the cross-entropy of two linear heads on the vision tower's patches that read the category
     and the colour of the furniture piece each patch shows (what the vision tower of a real VLM brings from its own
     pretraining; the heads are not exported). ``dense_none_weight`` weighs the patches that show no furniture (most
-    of them) against the furniture patches' weight of 1."""
+    of them) against the furniture patches' weight of 1; ``grounding_weight`` × :meth:`grounding_loss`."""
 
     def __init__(
-        self, vlm: dict[str, Any], optim: dict[str, Any], dense_weight: float = 0.0, dense_none_weight: float = 1.0
+        self,
+        vlm: dict[str, Any],
+        optim: dict[str, Any],
+        dense_weight: float = 0.0,
+        dense_none_weight: float = 1.0,
+        grounding_weight: float = 0.0,
     ) -> None:
         super().__init__()
         if dense_none_weight <= 0:
             raise ValueError(f"dense_none_weight must be > 0 (the heads must learn 'none'), got {dense_none_weight}")
+        if grounding_weight < 0:
+            raise ValueError(f"grounding_weight must be >= 0, got {grounding_weight}")
         self.save_hyperparameters()
         self.vlm = TinyVLM(NoPositionEncoding3D(), **vlm, lora_rank=0, extra_words=WORDS, train_base=True)
         self.optim = optim
         self.dense_weight = dense_weight
         self.dense_none_weight = dense_none_weight
+        self.grounding_weight = grounding_weight
+        if grounding_weight > 0:  # the supervised head's attention weights are only returned by eager attention
+            self.vlm.model.set_attn_implementation("eager")
         width = int(vlm["vision_width"])
         self.dense_heads = nn.ModuleDict(
             {"category": nn.Linear(width, len(CATEGORY_NAMES) + 1), "colour": nn.Linear(width, len(COLOUR_NAMES) + 1)}
@@ -157,22 +174,28 @@ class VLMPretraining(L.LightningModule):
 
     def sequences(self, conversations: list[list[QA]]) -> dict[str, torch.Tensor]:
         """input_ids, attention_mask and labels (B, T), right-padded: each row the views and its questions in turn,
-        labelled on the answers and their end-of-sequence tokens."""
-        eos, rows, labels = self.vlm.tokenizer.eos_token_id, [], []
+        labelled on the answers and their end-of-sequence tokens; grounding_slot (B, T): at each position that
+        predicts a token of a :data:`GROUNDED_KINDS` answer, the furniture slot the question names, else −1."""
+        eos, rows, labels, slots = self.vlm.tokenizer.eos_token_id, [], [], []
         for turns in conversations:
             ids, label = list(self.vlm.views_prefix), [IGNORE_INDEX] * len(self.vlm.views_prefix)
+            slot = [-1] * len(ids)
             for qa in turns:
                 question = question_ids(self.vlm, qa.question)
                 answer = [*self.vlm._words(qa.answer), eos]
+                named = qa.slot if qa.kind in GROUNDED_KINDS else -1
                 ids += question + answer
                 label += [IGNORE_INDEX] * len(question) + answer
+                slot += [-1] * (len(question) - 1) + [named] * len(answer) + [-1]
             rows.append(ids)
             labels.append(label)
+            slots.append(slot)
         length, pad = max(len(r) for r in rows), self.vlm.tokenizer.pad_token_id
         return {
             "input_ids": torch.tensor([r + [pad] * (length - len(r)) for r in rows]),
             "attention_mask": torch.tensor([[1] * len(r) + [0] * (length - len(r)) for r in rows]),
             "labels": torch.tensor([lb + [IGNORE_INDEX] * (length - len(lb)) for lb in labels]),
+            "grounding_slot": torch.tensor([s + [-1] * (length - len(s)) for s in slots]),
         }
 
     def logits(self, batch: dict[str, Any], input_ids: torch.Tensor, attention_mask: torch.Tensor) -> torch.Tensor:
@@ -200,22 +223,54 @@ class VLMPretraining(L.LightningModule):
             loss = loss + F.cross_entropy(head(patches).flatten(0, 1), target.flatten(), weight=weight)
         return loss
 
+    def piece_tokens(self, batch: dict[str, Any]) -> torch.Tensor:
+        """Per furniture slot of the table, the share of the piece's mask pixels that each image token's cell holds
+        (each view's tokens in the order the prompt lays them out): (B, S, V·n), zero for empty slots."""
+        vision, inner = self.vlm.model.config.vision_config, self.vlm.model.model
+        instance, table = batch["instance"], batch["table_instance"]
+        if instance.shape[-1] != vision.image_size[0]:
+            raise ValueError("the grounding targets need views of the vision tower's image size (the tokens' cells)")
+        masks = (instance[:, None] == table[:, :, None, None, None]) & (table >= 0)[..., None, None, None]
+        batch_size, slots, views = masks.shape[:3]
+        per_patch = F.avg_pool2d(masks.flatten(0, 2)[:, None].float(), vision.patch_size[0])[:, 0, :, :, None]
+        per_token = inner.pixel_shuffle(per_patch, scale_factor=self.vlm.model.config.downsample_ratio).sum(-1)
+        mass = per_token.reshape(batch_size, slots, -1)
+        return mass / mass.sum(-1, keepdim=True).clamp_min(1e-12)
+
+    def grounding_loss(
+        self, batch: dict[str, Any], tokens: dict[str, torch.Tensor], attention: torch.Tensor
+    ) -> torch.Tensor:
+        """The cross-entropy of :data:`GROUNDING_HEAD`'s attention (B, heads, T, T) of the last layer over the image
+        tokens, at every position that predicts a grounded answer's token (``tokens["grounding_slot"]``), against
+        :meth:`piece_tokens` of the piece the question names: the head learns to put its weight on that piece."""
+        slot = tokens["grounding_slot"]
+        rows, positions = torch.nonzero(slot >= 0, as_tuple=True)
+        if len(rows) == 0:
+            return attention.new_zeros(())
+        image = torch.nonzero(tokens["input_ids"][0] == self.vlm.image_token_id)[:, 0]
+        target = self.piece_tokens(batch)[rows, slot[rows, positions]]
+        attended = attention[rows, GROUNDING_HEAD, positions][:, image]
+        return -(target * attended.clamp_min(1e-8).log()).sum(-1).mean()
+
     def losses(self, batch: dict[str, Any]) -> dict[str, torch.Tensor]:
-        """``lm``: the language-modelling loss on the answers; ``dense``: the patch heads' (0 when unweighted)."""
+        """``lm``: the language-modelling loss on the answers; ``dense``: the patch heads'; ``grounding``:
+        :meth:`grounding_loss` (each 0 when unweighted)."""
         tokens = {k: v.to(self.device) for k, v in self.sequences(batch["qa"]).items()}
         patches = self.vlm.vision_patches(batch["rgb"])
         embeddings = self.vlm.embed(batch, tokens["input_ids"], patches)
-        hidden = self.vlm.model.model.language_model(
-            inputs_embeds=embeddings, attention_mask=tokens["attention_mask"]
-        ).last_hidden_state
-        logits = self.vlm.model.lm_head(hidden)
+        grounded = self.grounding_weight > 0
+        out = self.vlm.model.model.language_model(
+            inputs_embeds=embeddings, attention_mask=tokens["attention_mask"], output_attentions=grounded
+        )
+        logits = self.vlm.model.lm_head(out.last_hidden_state)
         lm = F.cross_entropy(logits[:, :-1].flatten(0, 1), tokens["labels"][:, 1:].flatten(), ignore_index=IGNORE_INDEX)
         dense = self.dense_loss(batch, patches) if self.dense_weight > 0 else lm.new_zeros(())
-        return {"lm": lm, "dense": dense}
+        grounding = self.grounding_loss(batch, tokens, out.attentions[-1]) if grounded else lm.new_zeros(())
+        return {"lm": lm, "dense": dense, "grounding": grounding}
 
     def training_step(self, batch: dict[str, Any], batch_index: int) -> torch.Tensor:
         parts = self.losses(batch)
-        loss = parts["lm"] + self.dense_weight * parts["dense"]
+        loss = parts["lm"] + self.dense_weight * parts["dense"] + self.grounding_weight * parts["grounding"]
         if not torch.isfinite(loss):
             raise FloatingPointError(f"pretraining loss is {float(loss)} at step {self.global_step}")
         self.log("pretrain/loss", loss, prog_bar=True, batch_size=len(batch["qa"]))
@@ -295,6 +350,40 @@ class VLMPretraining(L.LightningModule):
         self.train(was_training)
         return {f"dense_{task}": float(torch.cat(h).float().mean()) for task, h in hits.items()}
 
+    @torch.no_grad()
+    def piece_attention(self, views: GroundedViews, qas: list[QA], batch_size: int = 32) -> dict[str, float]:
+        """Of the single-turn :data:`GROUNDED_KINDS` questions, the share whose :data:`GROUNDING_HEAD` attention at
+        the position that predicts the answer's first token is largest on an image token holding part of the named
+        piece (``piece_attention``), and the share of image tokens that hold part of it (``piece_attention_chance``,
+        what an attention blind to the question reaches on average)."""
+        grounded = [qa for qa in qas if qa.kind in GROUNDED_KINDS]
+        language_model = self.vlm.model.model.language_model
+        implementation = language_model.config._attn_implementation
+        self.vlm.model.set_attn_implementation("eager")
+        was_training = self.training
+        self.eval()
+        hits, chance = [], []
+        dataset = Conversations(views, [[qa] for qa in grounded])
+        for start in range(0, len(grounded), batch_size):
+            chunk = [dataset[k] for k in range(start, min(start + batch_size, len(grounded)))]
+            batch = {k: (v.to(self.device) if torch.is_tensor(v) else v) for k, v in collate(chunk).items()}
+            tokens = {k: v.to(self.device) for k, v in self.sequences(batch["qa"]).items()}
+            out = language_model(
+                inputs_embeds=self.vlm.embed(batch, tokens["input_ids"]),
+                attention_mask=tokens["attention_mask"],
+                output_attentions=True,
+            )
+            query = (tokens["grounding_slot"] >= 0).long().argmax(-1)
+            rows = torch.arange(len(query), device=query.device)
+            image = torch.nonzero(tokens["input_ids"][0] == self.vlm.image_token_id)[:, 0]
+            attended = out.attentions[-1][rows, GROUNDING_HEAD, query][:, image]
+            target = self.piece_tokens(batch)[rows, tokens["grounding_slot"][rows, query]]
+            hits += (target.gather(-1, attended.argmax(-1, keepdim=True))[:, 0] > 0).tolist()
+            chance += (target > 0).float().mean(-1).tolist()
+        self.vlm.model.set_attn_implementation(implementation)
+        self.train(was_training)
+        return {"piece_attention": float(np.mean(hits)), "piece_attention_chance": float(np.mean(chance))}
+
     def load_hf(self, folder: Path) -> None:
         """Start from the VLM weights of a -hf folder that :meth:`save_hf` wrote (continued pretraining; the dense
         heads keep their fresh initialisation). Refuses a folder of another architecture or vocabulary."""
@@ -337,7 +426,8 @@ def majority(qas: list[QA]) -> dict[str, float]:
 
 class QACurve(Curve):
     """Along training, on held-out views and questions: :meth:`VLMPretraining.exact_match` by kind, the decoded
-    pointing (``point_in_mask``, ``point_right_view``) and :meth:`VLMPretraining.dense_accuracy`."""
+    pointing (``point_in_mask``, ``point_right_view``), :meth:`VLMPretraining.dense_accuracy` and
+    :meth:`VLMPretraining.piece_attention`."""
 
     def __init__(self, views: GroundedViews, qas: list[QA], every_n_steps: int) -> None:
         super().__init__(every_n_steps)
@@ -350,4 +440,5 @@ class QACurve(Curve):
             "point_in_mask": pointing["in_mask"],
             "point_right_view": pointing["right_view"],
             **module.dense_accuracy(self.views, self.qas),
+            **module.piece_attention(self.views, self.qas),
         }
