@@ -13,8 +13,9 @@ import torch
 
 from beacon import zoo
 from beacon.data import open_split
-from beacon.foundation.grounded_qa import KINDS
-from beacon.foundation.vlm import VLMPretraining
+from beacon.foundation.grounded_qa import KINDS, QA
+from beacon.foundation.vlm import GROUNDING_HEAD, VLMPretraining
+from beacon.models.vlm.ego_aligned import IGNORE_INDEX
 from beacon.models.pos3d.mlp import MLPPositionEncoding3D
 from beacon.models.vlm.internvl_hf import InternVLHF
 from beacon.models.vlm.tokenizer import IMAGE_TOKEN, NAV_TOKEN
@@ -41,6 +42,7 @@ def _options(data: Path) -> list[str]:
         "pretrain.curve_every_n_steps=2",
         "checkpoint.every_n_steps=2",
         "workers=1",
+        "pretrain.grounding_weight=1",
     ]
 
 
@@ -56,8 +58,9 @@ def test_the_run_folder_and_its_scores(pretrained) -> None:
     assert metrics["kind"] == "vlm" and metrics["steps"] == 4 and metrics["export"] == "vlm"
     assert [p["step"] for p in metrics["learning_curve"]] == [2, 4]
     for point in metrics["learning_curve"]:
-        for key in ("point_in_mask", "point_right_view", "dense_category", "dense_colour"):
+        for key in ("point_in_mask", "point_right_view", "dense_category", "dense_colour", "piece_attention"):
             assert 0 <= point[key] <= 1, key
+        assert 0 < point["piece_attention_chance"] <= 1
     assert set(metrics["exact_match"]) <= {*KINDS, "all"} and 0 <= metrics["exact_match"]["all"] <= 1
     assert metrics["pointing"]["questions"] > 0
     assert 0 <= metrics["pointing"]["in_mask"] <= 1 and 0 <= metrics["pointing"]["right_view"] <= 1
@@ -83,6 +86,59 @@ def test_the_dense_loss_weighs_the_patches_without_furniture_by_dense_none_weigh
     assert float(module.dense_loss(batch, patches)) == pytest.approx(expected, rel=1e-5)
     with pytest.raises(ValueError, match="dense_none_weight"):
         VLMPretraining({**SHAPE, "image_size": 28}, {}, dense_none_weight=0.0)
+
+
+def test_the_grounding_targets_are_the_share_of_the_piece_each_image_token_covers() -> None:
+    """28-pixel views, 7-pixel patches, pixel shuffle 0.5: 2 × 2 tokens per view, each a 14 × 14 pixel cell in
+    row-major order. Piece 5 fills view 0's top-right cell (196 pixels) and a 7 × 14 strip of view 2's bottom-left
+    cell (98): its mass is 2/3 on token 1 and 1/3 on token 2 · 4 + 2 = 10; the empty slot's row is 0."""
+    module = VLMPretraining({**SHAPE, "image_size": 28, "patch_size": 7}, {})
+    instance = torch.full((1, 4, 28, 28), -1)
+    instance[0, 0, :14, 14:] = 5
+    instance[0, 2, 14:21, :14] = 5
+    instance[0, 3, :, :] = 7  # another piece, not in the table
+    tokens = module.piece_tokens({"instance": instance, "table_instance": torch.tensor([[5, -1]])})
+    expected = torch.zeros(1, 2, 16)
+    expected[0, 0, 1], expected[0, 0, 10] = 2 / 3, 1 / 3
+    assert torch.allclose(tokens, expected)
+
+
+def test_the_grounding_loss_reads_the_first_head_at_the_positions_that_predict_a_grounded_answer() -> None:
+    """grounding_slot marks exactly the positions whose next token is a token of a point / view / where / colour /
+    category answer (not a count's, not the question's); the loss is −Σ target · log attention of head 0 there,
+    computed here by a loop over those positions."""
+    torch.manual_seed(0)
+    module = VLMPretraining({**SHAPE, "image_size": 28, "patch_size": 7}, {}, grounding_weight=1.0)
+    conversations = [
+        [QA(0, "count", "how many chair can you see ?", "2"), QA(0, "point", "point to the red chair", "0 : [ ]", 1)],
+        [QA(1, "view", "which view shows the blue lamp ?", "front", 0)],
+    ]
+    tokens = module.sequences(conversations)
+    labels, slot = tokens["labels"], tokens["grounding_slot"]
+    for row, turns in enumerate(conversations):
+        grounded = [turn for turn in turns if turn.kind != "count"]
+        answer_lengths = sum(len(module.vlm._words(turn.answer)) + 1 for turn in grounded)
+        marked = torch.nonzero(slot[row] >= 0)[:, 0]
+        assert len(marked) == answer_lengths
+        assert all(labels[row, p + 1] != IGNORE_INDEX for p in marked.tolist())
+        assert set(slot[row, marked].tolist()) == {turn.slot for turn in grounded}
+    instance = torch.full((2, 4, 28, 28), -1)
+    instance[0, 1, :14, :14] = 3  # slot 1 of row 0: view 1's token 0
+    instance[1, 3, 14:, 14:] = 9  # slot 0 of row 1: view 3's token 3
+    batch = {"instance": instance, "table_instance": torch.tensor([[8, 3], [9, -1]])}
+    length = tokens["input_ids"].shape[1]
+    attention = torch.softmax(torch.randn(2, SHAPE["heads"], length, length), -1)
+    image = torch.nonzero(tokens["input_ids"][0] == module.vlm.image_token_id)[:, 0]
+    cell = {(0, 1): 4 * 1 + 0, (1, 0): 4 * 3 + 3}
+    terms = [
+        -float(attention[row, GROUNDING_HEAD, p, image[cell[(row, int(slot[row, p]))]]].log())
+        for row in range(2)
+        for p in torch.nonzero(slot[row] >= 0)[:, 0].tolist()
+    ]
+    loss = module.grounding_loss(batch, tokens, attention)
+    assert float(loss) == pytest.approx(sum(terms) / len(terms), rel=1e-5)
+    with pytest.raises(ValueError, match="grounding_weight"):
+        VLMPretraining({**SHAPE, "image_size": 28}, {}, grounding_weight=-1.0)
 
 
 def test_the_export_is_an_internvl_hf_folder_that_internvl_hf_loads_exactly(pretrained) -> None:
