@@ -15,8 +15,8 @@ from beacon import zoo
 from beacon.data import open_split
 from beacon.foundation.grounded_qa import KINDS, QA
 from beacon.foundation.vlm import GROUNDING_HEAD, VLMPretraining
-from beacon.models.vlm.ego_aligned import IGNORE_INDEX
 from beacon.models.pos3d.mlp import MLPPositionEncoding3D
+from beacon.models.vlm.ego_aligned import IGNORE_INDEX
 from beacon.models.vlm.internvl_hf import InternVLHF
 from beacon.models.vlm.tokenizer import IMAGE_TOKEN, NAV_TOKEN
 from tests.lit.conftest import beacon

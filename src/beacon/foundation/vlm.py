@@ -30,16 +30,16 @@ from torch.utils.data import Dataset
 
 from beacon.foundation.curve import Curve
 from beacon.foundation.grounded_qa import ANSWER, KINDS, QA, QUESTION, WORDS, in_mask
-
-#: The kinds of question whose answer is about the one piece ``QA.slot`` the question names.
-GROUNDED_KINDS = ("point", "view", "where", "colour", "category")
-#: The attention head the grounding loss supervises: the first head of the language model's last layer.
-GROUNDING_HEAD = 0
 from beacon.foundation.grounded_views import CATEGORY_NAMES, COLOUR_NAMES, GroundedViews
 from beacon.lit.schedule import warmup_cosine
 from beacon.models.pos3d.none import NoPositionEncoding3D
 from beacon.models.vlm.ego_aligned import IGNORE_INDEX, EgoAlignedVLM
 from beacon.models.vlm.tiny import TinyVLM
+
+#: The kinds of question whose answer is about the one piece ``QA.slot`` the question names.
+GROUNDED_KINDS = ("point", "view", "where", "colour", "category")
+#: The attention head the grounding loss supervises: the first head of the language model's last layer.
+GROUNDING_HEAD = 0
 
 
 class Conversations(Dataset):
@@ -231,7 +231,7 @@ class VLMPretraining(L.LightningModule):
         if instance.shape[-1] != vision.image_size[0]:
             raise ValueError("the grounding targets need views of the vision tower's image size (the tokens' cells)")
         masks = (instance[:, None] == table[:, :, None, None, None]) & (table >= 0)[..., None, None, None]
-        batch_size, slots, views = masks.shape[:3]
+        batch_size, slots = masks.shape[:2]
         per_patch = F.avg_pool2d(masks.flatten(0, 2)[:, None].float(), vision.patch_size[0])[:, 0, :, :, None]
         per_token = inner.pixel_shuffle(per_patch, scale_factor=self.vlm.model.config.downsample_ratio).sum(-1)
         mass = per_token.reshape(batch_size, slots, -1)
