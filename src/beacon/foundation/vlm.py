@@ -243,14 +243,25 @@ class VLMPretraining(L.LightningModule):
         """The cross-entropy of :data:`GROUNDING_HEAD`'s attention (B, heads, T, T) of the last layer over the image
         tokens, at every position that predicts a grounded answer's token (``tokens["grounding_slot"]``), against
         :meth:`piece_tokens` of the piece the question names: the head learns to put its weight on that piece."""
-        slot = tokens["grounding_slot"]
-        rows, positions = torch.nonzero(slot >= 0, as_tuple=True)
+        rows, positions = torch.nonzero(tokens["grounding_slot"] >= 0, as_tuple=True)
         if len(rows) == 0:
             return attention.new_zeros(())
-        image = torch.nonzero(tokens["input_ids"][0] == self.vlm.image_token_id)[:, 0]
-        target = self.piece_tokens(batch)[rows, slot[rows, positions]]
-        attended = attention[rows, GROUNDING_HEAD, positions][:, image]
+        attended, target = self._head_on_pieces(batch, tokens, attention, rows, positions)
         return -(target * attended.clamp_min(1e-8).log()).sum(-1).mean()
+
+    def _head_on_pieces(
+        self,
+        batch: dict[str, Any],
+        tokens: dict[str, torch.Tensor],
+        attention: torch.Tensor,
+        rows: torch.Tensor,
+        positions: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """At the (row, position) pairs (Q,): :data:`GROUNDING_HEAD`'s weights over the image tokens in
+        ``attention`` (B, heads, T, T) and :meth:`piece_tokens` of the piece named there, each (Q, V·n)."""
+        image = torch.nonzero(tokens["input_ids"][0] == self.vlm.image_token_id)[:, 0]
+        attended = attention[rows, GROUNDING_HEAD, positions][:, image]
+        return attended, self.piece_tokens(batch)[rows, tokens["grounding_slot"][rows, positions]]
 
     def losses(self, batch: dict[str, Any]) -> dict[str, torch.Tensor]:
         """``lm``: the language-modelling loss on the answers; ``dense``: the patch heads'; ``grounding``:
@@ -375,9 +386,7 @@ class VLMPretraining(L.LightningModule):
             )
             query = (tokens["grounding_slot"] >= 0).long().argmax(-1)
             rows = torch.arange(len(query), device=query.device)
-            image = torch.nonzero(tokens["input_ids"][0] == self.vlm.image_token_id)[:, 0]
-            attended = out.attentions[-1][rows, GROUNDING_HEAD, query][:, image]
-            target = self.piece_tokens(batch)[rows, tokens["grounding_slot"][rows, query]]
+            attended, target = self._head_on_pieces(batch, tokens, out.attentions[-1], rows, query)
             hits += (target.gather(-1, attended.argmax(-1, keepdim=True))[:, 0] > 0).tolist()
             chance += (target > 0).float().mean(-1).tolist()
         self.vlm.model.set_attn_implementation(implementation)
