@@ -14,7 +14,8 @@ import torch
 from beacon import zoo
 from beacon.data import open_split
 from beacon.foundation.grounded_qa import KINDS, QA
-from beacon.foundation.vlm import GROUNDING_HEAD, VLMPretraining
+from beacon.foundation.grounded_views import GroundedViews
+from beacon.foundation.vlm import GROUNDING_HEAD, VLMPretraining, prompt_ids
 from beacon.models.pos3d.mlp import MLPPositionEncoding3D
 from beacon.models.vlm.ego_aligned import IGNORE_INDEX
 from beacon.models.vlm.internvl_hf import InternVLHF
@@ -139,6 +140,54 @@ def test_the_grounding_loss_reads_the_first_head_at_the_positions_that_predict_a
     assert float(loss) == pytest.approx(sum(terms) / len(terms), rel=1e-5)
     with pytest.raises(ValueError, match="grounding_weight"):
         VLMPretraining({**SHAPE, "image_size": 28}, {}, grounding_weight=-1.0)
+
+
+def _views_with_one_piece(rgb: torch.Tensor, token: int) -> GroundedViews:
+    """One observation of 28-pixel views whose only table piece (instance 5) fills image token ``token``'s
+    14 × 14 cell (2 × 2 tokens a view, row-major, views in turn)."""
+    instance = torch.full((1, 4, 28, 28), -1, dtype=torch.int16)
+    view, row, col = token // 4, (token % 4) // 2, token % 2
+    instance[0, view, 14 * row : 14 * row + 14, 14 * col : 14 * col + 14] = 5
+    pixels = torch.zeros(1, 2, 4, dtype=torch.int32)
+    pixels[0, 0, view] = 196
+    return GroundedViews(
+        rgb=rgb.numpy(),
+        depth=torch.ones(1, 4, 28, 28).numpy(),
+        intrinsics=torch.tensor([[14.0, 0, 14], [0, 14.0, 14], [0, 0, 1]]).expand(1, 4, 3, 3).numpy(),
+        cam_to_agent=torch.eye(4).expand(1, 4, 4, 4).numpy(),
+        instance=instance.numpy(),
+        category=torch.tensor([[0, -1]], dtype=torch.int8).numpy(),
+        colour=torch.tensor([[0, -1]], dtype=torch.int8).numpy(),
+        object_instance=torch.tensor([[5, -1]], dtype=torch.int16).numpy(),
+        xy=torch.zeros(1, 2, 2).numpy(),
+        pixels=pixels.numpy(),
+        point=torch.zeros(1, 2, 4, 2).numpy(),
+    )
+
+
+def test_piece_attention_reads_the_head_where_the_answer_starts_and_its_chance_is_the_pieces_token_share() -> None:
+    """Head 0's largest weight over the image tokens at the single-turn prompt's last position (read here from the
+    language model's attention on the prompt alone) is token k: a piece filling token k's cell is a hit, the same
+    piece one token further a miss; either way its chance level is 1 token of 16. A count question is not asked."""
+    torch.manual_seed(0)
+    module = VLMPretraining({**SHAPE, "image_size": 28, "patch_size": 7}, {}).eval()
+    rgb = torch.randint(0, 255, (1, 4, 28, 28, 3), dtype=torch.uint8)
+    question = QA(0, "point", "point to the red chair", "0 : [ ( 0.25 , 0.25 ) ]", 0, 0)
+    module.vlm.model.set_attn_implementation("eager")
+    ids = torch.tensor([prompt_ids(module.vlm, question.question)])
+    views = _views_with_one_piece(rgb, 0)
+    batch = {"rgb": rgb.permute(0, 1, 4, 2, 3), "depth": torch.ones(1, 4, 28, 28)}
+    batch |= {"intrinsics": torch.from_numpy(views.intrinsics), "cam_to_agent": torch.from_numpy(views.cam_to_agent)}
+    with torch.no_grad():
+        attention = module.vlm.model.model.language_model(
+            inputs_embeds=module.vlm.embed(batch, ids), output_attentions=True
+        ).attentions[-1][0, GROUNDING_HEAD, -1]
+    module.vlm.model.set_attn_implementation("sdpa")
+    k = int(attention[torch.nonzero(ids[0] == module.vlm.image_token_id)[:, 0]].argmax())
+    count = QA(0, "count", "how many chair can you see ?", "1")
+    for token, hit in ((k, 1.0), ((k + 1) % 16, 0.0)):
+        scores = module.piece_attention(_views_with_one_piece(rgb, token), [question, count])
+        assert scores == {"piece_attention": hit, "piece_attention_chance": pytest.approx(1 / 16)}, token
 
 
 def test_the_export_is_an_internvl_hf_folder_that_internvl_hf_loads_exactly(pretrained) -> None:
