@@ -13,6 +13,10 @@ train_set:           # 150 scenes × 16 poses × 4 views = 9 600 images
   poses_per_scene: 16
   seed: ${seed}
   image_size: ${data.image_size}
+loss:
+  # > 0: the category cross-entropy weighs each class by (its share of the training pixels)^(-power), so that the
+  # furniture categories count against walls, floor and ceiling; 0: plain cross-entropy (the shipped encoder's).
+  category_balance: 0.0
 optim:
   lr: 2.0e-3
   weight_decay: 1.0e-4

@@ -113,7 +113,10 @@ def image_encoder_task(cfg: DictConfig, cache: Path) -> Task:
     }
     _refuse_overlap(specs["train"], specs["probe_train"], "the probe (pretrain.probe.train_set)")
     sets = {name: load_or_render(s, cache, int(cfg.workers)) for name, s in specs.items()}
+    train = DenseImages(sets["train"], flip=True)
     module = ImageEncoderPretraining(OmegaConf.to_container(spec.encoder, resolve=True), _optim(cfg))
+    if float(spec.loss.category_balance):
+        module.category_weights = train.category_weights(module.encoder.stride, float(spec.loss.category_balance))
     probe_test = DenseImages(sets["probe_test"])  # the learning curve's set and the probe's test set
 
     def finish(export_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -131,7 +134,7 @@ def image_encoder_task(cfg: DictConfig, cache: Path) -> Task:
     return Task(
         specs,
         module,
-        DenseImages(sets["train"], flip=True),
+        train,
         LearningCurve(probe_test, int(spec.curve_every_n_steps)),
         finish,
         "encoder",

@@ -3,7 +3,8 @@
 The objective: per feature pixel (the encoder's stride-s map; its label is the label of the pixel at the centre of
 its s × s block), cross-entropy of a category head and of a colour head (:mod:`beacon.foundation.labels`), both
 1×1 convolutions on the encoder's features, so pretraining asks for features from which a linear map reads what
-and which colour every pixel shows. The probe fits fresh linear maps on frozen features of one set and scores
+and which colour every pixel shows. The category term may weigh each class by a power of its rarity
+(:func:`class_balance_weights`), so that the furniture categories are not drowned by walls and floor. The probe fits fresh linear maps on frozen features of one set and scores
 them, per pixel, on another (the benchmark's val scenes).
 """
 
@@ -19,7 +20,7 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset
 
 from beacon.foundation.curve import Curve
-from beacon.foundation.labels import CATEGORY_LABELS, COLOUR_LABELS, IGNORE
+from beacon.foundation.labels import CATEGORY_LABELS, COLOUR_LABELS, IGNORE, STRUCTURE
 from beacon.foundation.render_set import RenderedSet
 from beacon.lit.schedule import warmup_cosine
 from beacon.models.image_branch.timm import DenseTimmEncoder
@@ -30,6 +31,18 @@ TASKS = {"category": len(CATEGORY_LABELS), "colour": len(COLOUR_LABELS)}
 def block_labels(labels: torch.Tensor, stride: int) -> torch.Tensor:
     """(N, H, W) pixel labels -> (N, H / stride, W / stride): the label of each block's centre pixel."""
     return labels[..., stride // 2 :: stride, stride // 2 :: stride]
+
+
+def class_balance_weights(labels: torch.Tensor, classes: int, power: float) -> torch.Tensor:
+    """(classes,) cross-entropy weights (share of class c)^(−power) over the labelled entries of ``labels``, scaled
+    so that their mean over those entries is 1; 0 for a class that never occurs. ``power`` 0: all ones (plain
+    cross-entropy on the present classes); 1: every present class weighs as much in total as any other."""
+    if power < 0:
+        raise ValueError(f"the class-balance power must be >= 0, got {power}")
+    counts = torch.bincount(labels[labels != IGNORE].long().flatten(), minlength=classes).double()
+    share = counts / counts.sum().clamp_min(1)
+    weights = torch.where(counts > 0, share.clamp_min(1e-12) ** -power, torch.zeros_like(share))
+    return (weights / (weights * share).sum()).float()
 
 
 class DenseImages(Dataset):
@@ -43,6 +56,11 @@ class DenseImages(Dataset):
     def __len__(self) -> int:
         return len(self.rgb)
 
+    def category_weights(self, stride: int, power: float) -> torch.Tensor:
+        """:func:`class_balance_weights` of the category labels of this set's stride-``stride`` feature pixels."""
+        labels = block_labels(torch.as_tensor(self.category), stride)
+        return class_balance_weights(labels, TASKS["category"], power)
+
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         item = {"rgb": self.rgb[index], "category": self.category[index], "colour": self.colour[index]}
         if self.flip and index % 2:
@@ -51,14 +69,20 @@ class DenseImages(Dataset):
 
 
 class ImageEncoderPretraining(L.LightningModule):
-    """The encoder with a category head and a colour head; ``loss`` is the sum of their cross-entropies."""
+    """The encoder with a category head and a colour head; ``loss`` is the sum of their cross-entropies, the
+    category one weighted per class by ``category_weights`` (len(CATEGORY_LABELS),) when given."""
 
-    def __init__(self, encoder: dict[str, Any], optim: dict[str, Any]) -> None:
+    def __init__(
+        self, encoder: dict[str, Any], optim: dict[str, Any], category_weights: torch.Tensor | None = None
+    ) -> None:
         super().__init__()
-        self.save_hyperparameters()
+        self.save_hyperparameters(ignore=["category_weights"])
         self.encoder = DenseTimmEncoder(encoder["model_name"], tuple(encoder["out_indices"]), encoder["channels"])
         self.heads = nn.ModuleDict({task: nn.Conv2d(self.encoder.channels, n, 1) for task, n in TASKS.items()})
         self.optim = optim
+        if category_weights is not None and category_weights.shape != (TASKS["category"],):
+            raise ValueError(f"category_weights must have shape ({TASKS['category']},), got {category_weights.shape}")
+        self.register_buffer("category_weights", category_weights, persistent=False)
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """Per task, the cross-entropy (mean over labelled feature pixels) and the accuracy on them."""
@@ -67,7 +91,8 @@ class ImageEncoderPretraining(L.LightningModule):
         for task, head in self.heads.items():
             target = block_labels(batch[task], self.encoder.stride)
             logits = head(features)
-            out[f"{task}_loss"] = F.cross_entropy(logits, target, ignore_index=IGNORE)
+            weight = self.category_weights if task == "category" else None
+            out[f"{task}_loss"] = F.cross_entropy(logits, target, weight=weight, ignore_index=IGNORE)
             labelled = target != IGNORE
             out[f"{task}_acc"] = (logits.argmax(1) == target)[labelled].float().mean()
         return out
@@ -114,8 +139,8 @@ def linear_probe(
 ) -> dict[str, Any]:
     """Fit one linear classifier per task on ``train`` features (at most ``max_train_pixels`` of them, drawn at
     random; standardised by their statistics; Adam, full batch) and score it on every ``test`` pixel: per-pixel
-    accuracy, the mean of the per-class accuracies, and for colour the accuracy on furniture pixels alone (where a
-    colour name applies), all in percent."""
+    accuracy, the mean of the per-class accuracies, and the accuracy on furniture pixels alone (where a colour
+    name applies, and the category is one of the catalogue's), all in percent."""
     generator = torch.Generator().manual_seed(seed)
     keep = torch.randperm(len(train[0]), generator=generator)[:max_train_pixels]
     train = (train[0][keep], {task: labels[keep] for task, labels in train[1].items()})
@@ -141,9 +166,8 @@ def linear_probe(
             "accuracy": 100.0 * float(correct.mean()),
             "mean_class_accuracy": 100.0 * float(np.mean([correct[(y_test == c).numpy()].mean() for c in present])),
         }
-        if task == "colour":
-            furniture = (y_test != 0).numpy()
-            block["furniture_accuracy"] = 100.0 * float(correct[furniture].mean()) if furniture.any() else float("nan")
+        furniture = (test[1]["category"] >= len(STRUCTURE)).numpy()
+        block["furniture_accuracy"] = 100.0 * float(correct[furniture].mean()) if furniture.any() else float("nan")
         result[task] = block
     return result
 
