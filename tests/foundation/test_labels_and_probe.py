@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 import torch
 
-from beacon.foundation.image_encoder import block_labels, linear_probe
-from beacon.foundation.labels import CATEGORY_LABELS, COLOUR_LABELS, IGNORE, dense_labels
+from beacon.foundation.image_encoder import (
+    ImageEncoderPretraining,
+    block_labels,
+    class_balance_weights,
+    linear_probe,
+)
+from beacon.foundation.labels import CATEGORY_LABELS, COLOUR_LABELS, IGNORE, STRUCTURE, dense_labels
 from beacon.sim.protocol import Observation
 
 
@@ -71,3 +76,64 @@ def test_the_linear_probe_reads_a_linear_code_and_not_noise() -> None:
     chance = linear_probe(labelled(3000, False), labelled(1000, False), steps=200)
     assert chance["category"]["accuracy"] < 2 * 100.0 / len(CATEGORY_LABELS)
     assert good["train_pixels"] == 3000 and good["test_pixels"] == 1000
+
+
+def test_class_balance_weights_by_hand() -> None:
+    """Labels 0, 0, 0, 1 (and one ignored): shares 3/4, 1/4, 0. Power 1 gives 4/3 and 4 before scaling, 2/3 and 2
+    after (mean over the four labelled entries 1), so each class weighs 2 in total; power 0 gives plain ones."""
+    labels = torch.tensor([[0, 0], [0, 1], [IGNORE, IGNORE]])
+    assert class_balance_weights(labels, 3, 1.0).tolist() == pytest.approx([2 / 3, 2.0, 0.0])
+    assert class_balance_weights(labels, 3, 0.0).tolist() == pytest.approx([1.0, 1.0, 0.0])
+    half = class_balance_weights(labels, 3, 0.5)
+    assert half[1] / half[0] == pytest.approx(3**0.5)  # (1/4)^-0.5 / (3/4)^-0.5
+    with pytest.raises(ValueError, match="power must be >= 0"):
+        class_balance_weights(labels, 3, -1.0)
+
+
+def test_the_weighted_category_loss_against_a_loop() -> None:
+    """The category term with per-class weights is sum_i w[y_i] · −log p_i(y_i) / sum_i w[y_i] over the labelled
+    feature pixels (ignored ones out), computed pixel by pixel from the same head's logits."""
+    torch.manual_seed(0)
+    weights = torch.rand(len(CATEGORY_LABELS)) + 0.1
+    module = ImageEncoderPretraining(
+        {"model_name": "test_resnet.r160_in1k", "out_indices": [1, 2], "channels": 8}, {}, category_weights=weights
+    ).eval()
+    rgb = torch.randint(0, 256, (2, 3, 32, 32), dtype=torch.uint8)
+    category = torch.randint(0, len(CATEGORY_LABELS), (2, 32, 32))
+    category[0, :16] = IGNORE
+    batch = {"rgb": rgb, "category": category, "colour": torch.zeros_like(category)}
+    with torch.no_grad():
+        got = module.losses(batch)["category_loss"]
+        logits = module.heads["category"](module.encoder(rgb.float() / 255))
+    target = block_labels(category, module.encoder.stride)
+    numerator, denominator = 0.0, 0.0
+    for n, i, j in np.ndindex(*target.shape):
+        label = int(target[n, i, j])
+        if label == IGNORE:
+            continue
+        numerator += float(weights[label] * -torch.log_softmax(logits[n, :, i, j], 0)[label])
+        denominator += float(weights[label])
+    assert float(got) == pytest.approx(numerator / denominator, rel=1e-5)
+    with pytest.raises(ValueError, match="category_weights must have shape"):
+        ImageEncoderPretraining(module.hparams["encoder"], {}, category_weights=torch.ones(3))
+
+
+def test_the_probe_scores_furniture_pixels_on_their_own() -> None:
+    """Features that code the category of structure pixels only: per pixel high, on furniture pixels at chance."""
+    generator = torch.Generator().manual_seed(1)
+
+    def labelled(n: int) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        category = torch.randint(0, len(CATEGORY_LABELS), (n,), generator=generator)
+        structure = category < len(STRUCTURE)
+        code = torch.eye(len(CATEGORY_LABELS))[category] * structure[:, None]
+        colour = torch.where(structure, 0, torch.randint(1, len(COLOUR_LABELS), (n,), generator=generator))
+        noise = torch.randn(n, 10, generator=generator) * 0.1
+        return torch.cat([code, torch.eye(len(COLOUR_LABELS))[colour], noise], 1), {
+            "category": category,
+            "colour": colour,
+        }
+
+    result = linear_probe(labelled(4000), labelled(2000), steps=200)
+    furniture_classes = len(CATEGORY_LABELS) - len(STRUCTURE)
+    assert result["category"]["furniture_accuracy"] < 3 * 100.0 / furniture_classes
+    assert result["colour"]["furniture_accuracy"] == 100.0

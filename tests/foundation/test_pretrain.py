@@ -37,6 +37,7 @@ def _options(data: Path, steps: int = 6) -> list[str]:
         "pretrain.optim.warmup_steps=2",
         "pretrain.curve_every_n_steps=2",
         "pretrain.probe.steps=20",
+        "pretrain.loss.category_balance=0.5",
         "checkpoint.every_n_steps=2",
         "trainer.deterministic=true",
         "workers=1",
@@ -57,7 +58,8 @@ def test_the_run_folder_and_metrics(pretrained) -> None:
     assert [p["step"] for p in metrics["learning_curve"]] == [2, 4, 6]
     assert all(0 <= p[f"{t}_acc"] <= 100 for p in metrics["learning_curve"] for t in ("category", "colour"))
     for task in ("category", "colour"):
-        assert 0 <= metrics["probe"][task]["accuracy"] <= 100
+        for score in ("accuracy", "mean_class_accuracy", "furniture_accuracy"):
+            assert 0 <= metrics["probe"][task][score] <= 100
     assert set(metrics["sets"]) == {"train", "probe_train", "probe_test"}
     assert metrics["sets"]["probe_test"]["split"] == "val" and metrics["sets"]["train"]["split"] == "pretrain"
     assert (run / "pretrain" / "checkpoints" / "last.ckpt").is_file() and (run / "config.yaml").is_file()
@@ -74,6 +76,22 @@ def test_the_exported_encoder_matches_its_card_and_loads_exactly(pretrained) -> 
     for name, tensor in load_file(path).items():
         assert torch.equal(branch.encoder.state_dict()[name], tensor)
         assert torch.equal(checkpoint[f"encoder.{name}"], tensor), name
+
+
+def test_the_probe_script_reproduces_the_runs_own_probe(pretrained, tmp_path) -> None:
+    """experiments/foundation/encoder_probe.py on the exported encoder, with the run's sets, scores what the run
+    scored at its end (the same probe on the same frozen features)."""
+    script = Path(__file__).resolve().parents[2] / "experiments" / "foundation" / "encoder_probe.py"
+    weights = pretrained / "run" / "encoder" / "model.safetensors"
+    out = tmp_path / "probe.json"
+    options = [o for o in _options(pretrained / "data") if o.startswith(("paths.", "pretrain.")) and "optim" not in o]
+    result = processes.run([sys.executable, str(script), str(weights), "--out", str(out), *options])
+    assert result.returncode == 0, result.stderr
+    expected = json.loads((pretrained / "run" / "metrics.json").read_text())["probe"]
+    got = json.loads(out.read_text())["probe"]
+    assert got["test_pixels"] == expected["test_pixels"] and got["train_pixels"] == expected["train_pixels"]
+    for task in ("category", "colour"):
+        assert got[task] == pytest.approx(expected[task], abs=0.5), task
 
 
 def test_a_finished_run_is_skipped(pretrained) -> None:
