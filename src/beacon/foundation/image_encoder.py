@@ -4,8 +4,9 @@ The objective: per feature pixel (the encoder's stride-s map; its label is the l
 its s × s block), cross-entropy of a category head and of a colour head (:mod:`beacon.foundation.labels`), both
 1×1 convolutions on the encoder's features, so pretraining asks for features from which a linear map reads what
 and which colour every pixel shows. The category term may weigh each class by a power of its rarity
-(:func:`class_balance_weights`), so that the furniture categories are not drowned by walls and floor. The probe fits fresh linear maps on frozen features of one set and scores
-them, per pixel, on another (the benchmark's val scenes).
+(:func:`class_balance_weights`), so that the furniture categories are not drowned by walls and floor. The probe
+fits fresh linear maps on frozen features of one set and scores them, per pixel, on another (the benchmark's val
+scenes).
 """
 
 from __future__ import annotations
