@@ -1,0 +1,98 @@
+"""Does Stage 1 teach the VLM where the target is? Its choice of templated answer, family by family, on val.
+
+Stage 1 instruction-tunes the VLM (with E3D's 3D positions on its image tokens) to answer every instruction with
+the target's direction, one of eight 45° bins, and a small or big step (:mod:`beacon.data.stage1`). Here the
+Stage-1 VLM of a run scores each of the 16 possible answers by its log-likelihood after the prompt; its choice is
+the most likely one. Printed per family: how often the chosen direction (and the whole answer) is the sample's,
+against the family's most common direction on the same split — a choice that reads the family off the words and
+ignores the scene. For a landmark instruction the direction is fixed by where the named object stands, so a VLM
+whose choice is far above that level locates the object; one at that level does not, and neither can a [NAV]
+state trained from it.
+
+    python experiments/foundation/stage1_probe.py RUN_DIR [RUN_DIR ...] --out runs/NAME/metrics.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from beacon.data.datamodule import collate
+from beacon.data.stage1 import DIRECTIONS, TEMPLATE
+from beacon.data.store import open_split
+from beacon.lit.checkpoint import load_stage
+from beacon.models.vlm.ego_aligned import IGNORE_INDEX
+
+ANSWERS = [TEMPLATE.format(direction=d, step=s) for d in DIRECTIONS for s in ("small", "big")]
+
+
+def direction_of(answer: str) -> str:
+    """The direction bin a templated answer names."""
+    return answer.split("the ", 1)[1].split(" region", 1)[0]
+
+
+@torch.no_grad()
+def answer_scores(vlm, samples: list[dict]) -> torch.Tensor:
+    """(len(samples), 16) summed log-likelihood of each of :data:`ANSWERS` (its tokens and the end of sequence)
+    after each sample's prompt."""
+    batch = collate([s for s in samples for _ in ANSWERS])
+    output = vlm(batch, answers=ANSWERS * len(samples))
+    logp = torch.log_softmax(output.logits[:, :-1].float(), dim=-1)
+    labels = output.labels[:, 1:]
+    mask = labels != IGNORE_INDEX
+    token = logp.gather(-1, labels.clamp_min(0)[..., None])[..., 0]
+    return (token * mask).sum(1).view(len(samples), len(ANSWERS))
+
+
+def probe(vlm, dataset, samples_per_batch: int = 4) -> dict[str, dict]:
+    """family -> {"samples", "direction", "answer", "most_common_direction"} (percentages) over ``dataset``."""
+    chosen, truth = defaultdict(list), defaultdict(list)
+    for start in tqdm(range(0, len(dataset), samples_per_batch), desc="val", leave=False, disable=None):
+        samples = [dataset[k] for k in range(start, min(start + samples_per_batch, len(dataset)))]
+        best = answer_scores(vlm, samples).argmax(1).tolist()
+        for sample, k in zip(samples, best, strict=True):
+            if sample["stage1_answer"] not in ANSWERS:
+                raise ValueError(f"{sample['sample_id']}: answer {sample['stage1_answer']!r} is not a templated one")
+            for family in (sample["family"], "all"):
+                chosen[family].append(ANSWERS[k])
+                truth[family].append(sample["stage1_answer"])
+    result = {}
+    for family in sorted(truth):
+        pairs = list(zip(chosen[family], truth[family], strict=True))
+        directions = Counter(direction_of(t) for t in truth[family])
+        result[family] = {
+            "samples": len(pairs),
+            "direction": 100.0 * sum(direction_of(c) == direction_of(t) for c, t in pairs) / len(pairs),
+            "answer": 100.0 * sum(c == t for c, t in pairs) / len(pairs),
+            "most_common_direction": 100.0 * directions.most_common(1)[0][1] / len(pairs),
+        }
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="run folders (each with stage1/checkpoints/last.ckpt)")
+    parser.add_argument("--data", default="data/procedural")
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args()
+    dataset = open_split(args.data, "val")
+    result = {}
+    for run in args.runs:
+        vlm = load_stage(run / "stage1" / "checkpoints" / "last.ckpt").vlm.eval()
+        result[str(run)] = probe(vlm, dataset)
+        for family, row in result[str(run)].items():
+            print(
+                f"{run} {family} ({row['samples']}): "
+                + ", ".join(f"{k} {v:.1f}" for k, v in row.items() if k != "samples")
+            )
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
