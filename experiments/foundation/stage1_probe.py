@@ -4,10 +4,10 @@ Stage 1 instruction-tunes the VLM (with E3D's 3D positions on its image tokens) 
 the target's direction, one of eight 45° bins, and a small or big step (:mod:`beacon.data.stage1`). Here the
 Stage-1 VLM of a run scores each of the 16 possible answers by its log-likelihood after the prompt; its choice is
 the most likely one. Printed per family: how often the chosen direction (and the whole answer) is the sample's,
-against the family's most common direction on the same split — a choice that reads the family off the words and
-ignores the scene. For a landmark instruction the direction is fixed by where the named object stands, so a VLM
-whose choice is far above that level locates the object; one at that level does not, and neither can a [NAV]
-state trained from it.
+against two choices that ignore the scene, on the same split: the family's most common direction, and each
+relation's ("behind", "turn left", …) — what the words alone can give. For a landmark instruction the direction
+is fixed by where the named object stands, so a VLM whose choice is far above those levels locates the object; one
+at them does not, and neither can a [NAV] state trained from it.
 
     python experiments/foundation/stage1_probe.py RUN_DIR [RUN_DIR ...] --out runs/NAME/metrics.json
 """
@@ -50,8 +50,9 @@ def answer_scores(vlm, samples: list[dict]) -> torch.Tensor:
 
 
 def probe(vlm, dataset, samples_per_batch: int = 4) -> dict[str, dict]:
-    """family -> {"samples", "direction", "answer", "most_common_direction"} (percentages) over ``dataset``."""
-    chosen, truth = defaultdict(list), defaultdict(list)
+    """family -> {"samples", "direction", "answer", "most_common_direction", "most_common_direction_by_relation"}
+    (percentages) over ``dataset``."""
+    chosen, truth, relation = defaultdict(list), defaultdict(list), defaultdict(list)
     for start in tqdm(range(0, len(dataset), samples_per_batch), desc="val", leave=False, disable=None):
         samples = [dataset[k] for k in range(start, min(start + samples_per_batch, len(dataset)))]
         best = answer_scores(vlm, samples).argmax(1).tolist()
@@ -61,15 +62,22 @@ def probe(vlm, dataset, samples_per_batch: int = 4) -> dict[str, dict]:
             for family in (sample["family"], "all"):
                 chosen[family].append(ANSWERS[k])
                 truth[family].append(sample["stage1_answer"])
+                relation[family].append(sample["relation"])
     result = {}
     for family in sorted(truth):
         pairs = list(zip(chosen[family], truth[family], strict=True))
         directions = Counter(direction_of(t) for t in truth[family])
+        by_relation = defaultdict(Counter)
+        for r, t in zip(relation[family], truth[family], strict=True):
+            by_relation[r][direction_of(t)] += 1
         result[family] = {
             "samples": len(pairs),
             "direction": 100.0 * sum(direction_of(c) == direction_of(t) for c, t in pairs) / len(pairs),
             "answer": 100.0 * sum(c == t for c, t in pairs) / len(pairs),
             "most_common_direction": 100.0 * directions.most_common(1)[0][1] / len(pairs),
+            "most_common_direction_by_relation": 100.0
+            * sum(c.most_common(1)[0][1] for c in by_relation.values())
+            / len(pairs),
         }
     return result
 

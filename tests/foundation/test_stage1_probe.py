@@ -60,3 +60,12 @@ def test_the_shares_against_a_count_by_hand(tiny_dataset) -> None:
         )
         most = Counter(direction_of(t) for t in truth).most_common(1)[0][1]
         assert result[family]["most_common_direction"] == pytest.approx(100.0 * most / len(rows))
+        relations = {samples[k]["relation"] for k in rows}
+        best = 0
+        for r in relations:
+            best += max(
+                sum(samples[k]["relation"] == r and direction_of(samples[k]["stage1_answer"]) == d for k in rows)
+                for d in DIRECTIONS
+            )
+        assert result[family]["most_common_direction_by_relation"] == pytest.approx(100.0 * best / len(rows))
+        assert result[family]["most_common_direction_by_relation"] >= result[family]["most_common_direction"]
