@@ -9,6 +9,10 @@ relation's ("behind", "turn left", …) — what the words alone can give. For a
 is fixed by where the named object stands, so a VLM whose choice is far above those levels locates the object; one
 at them does not, and neither can a [NAV] state trained from it.
 
+With ``--nav-train N`` the same run's [NAV] state (F_NAV, the final hidden state Stage 2 reads) is probed too: a
+logistic regression from it to the direction bin, fitted on the first N train samples and scored per family on
+val (``nav_direction``) — whether what the answers show is in the state the decoder is given.
+
     python experiments/foundation/stage1_probe.py RUN_DIR [RUN_DIR ...] --out runs/NAME/metrics.json
 """
 
@@ -82,10 +86,53 @@ def probe(vlm, dataset, samples_per_batch: int = 4) -> dict[str, dict]:
     return result
 
 
+@torch.no_grad()
+def nav_states(vlm, dataset, indices: range, batch_size: int = 32) -> tuple[torch.Tensor, list[dict]]:
+    """F_NAV (N, D) of ``dataset``'s samples at ``indices``, and the samples' direction, family and id."""
+    states, labels = [], []
+    for start in tqdm(range(0, len(indices), batch_size), desc="[NAV]", leave=False, disable=None):
+        samples = [dataset[k] for k in indices[start : start + batch_size]]
+        states.append(vlm(collate(samples)).nav.float())
+        labels += [{"direction": direction_of(s["stage1_answer"]), "family": s["family"]} for s in samples]
+    return torch.cat(states), labels
+
+
+def direction_probe(
+    train: tuple[torch.Tensor, list[dict]], test: tuple[torch.Tensor, list[dict]], steps: int = 500
+) -> dict[str, float]:
+    """family -> accuracy (%) on ``test`` of a logistic regression from standardised F_NAV to the direction bin,
+    fitted (Adam, full batch) on ``train``; "all" over every test sample."""
+    index = {d: k for k, d in enumerate(DIRECTIONS)}
+    x_train, x_test = train[0], test[0]
+    mean, std = x_train.mean(0), x_train.std(0) + 1e-6
+    x_train, x_test = (x_train - mean) / std, (x_test - mean) / std
+    y_train = torch.tensor([index[r["direction"]] for r in train[1]])
+    y_test = torch.tensor([index[r["direction"]] for r in test[1]])
+    generator = torch.Generator().manual_seed(0)
+    probe = torch.nn.Linear(x_train.shape[1], len(DIRECTIONS))
+    torch.nn.init.normal_(probe.weight, std=0.01, generator=generator)
+    torch.nn.init.zeros_(probe.bias)
+    optimizer = torch.optim.Adam(probe.parameters(), lr=0.01)
+    for _ in range(steps):
+        optimizer.zero_grad()
+        torch.nn.functional.cross_entropy(probe(x_train), y_train).backward()
+        optimizer.step()
+    with torch.no_grad():
+        right = (probe(x_test).argmax(1) == y_test).tolist()
+    families = [r["family"] for r in test[1]]
+    out = {
+        f: 100.0 * sum(h for h, g in zip(right, families, strict=True) if g == f) / families.count(f)
+        for f in sorted(set(families))
+    }
+    out["all"] = 100.0 * sum(right) / len(right)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path, help="run folders (each with stage1/checkpoints/last.ckpt)")
     parser.add_argument("--data", default="data/procedural")
+    parser.add_argument("--nav-train", type=int, default=0, help="train samples for the F_NAV probe (0: none)")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     dataset = open_split(args.data, "val")
@@ -93,6 +140,11 @@ def main() -> None:
     for run in args.runs:
         vlm = load_stage(run / "stage1" / "checkpoints" / "last.ckpt").vlm.eval()
         result[str(run)] = probe(vlm, dataset)
+        if args.nav_train:
+            train = nav_states(vlm, open_split(args.data, "train"), range(args.nav_train))
+            nav = direction_probe(train, nav_states(vlm, dataset, range(len(dataset))))
+            for family, accuracy in nav.items():
+                result[str(run)][family]["nav_direction"] = accuracy
         for family, row in result[str(run)].items():
             print(
                 f"{run} {family} ({row['samples']}): "

@@ -11,7 +11,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from stage1_probe import ANSWERS, answer_scores, direction_of, probe
+from stage1_probe import ANSWERS, answer_scores, direction_of, direction_probe, probe
 
 from beacon.data.datamodule import collate
 from beacon.data.stage1 import DIRECTIONS, answer
@@ -69,3 +69,21 @@ def test_the_shares_against_a_count_by_hand(tiny_dataset) -> None:
             )
         assert result[family]["most_common_direction_by_relation"] == pytest.approx(100.0 * best / len(rows))
         assert result[family]["most_common_direction_by_relation"] >= result[family]["most_common_direction"]
+
+
+def test_the_nav_direction_probe_reads_a_code_and_not_noise() -> None:
+    """States that hold the direction as a one-hot code (plus noise) are read at 100% in every family; pure
+    noise at about chance (1/8), far below."""
+    generator = torch.Generator().manual_seed(0)
+
+    def states(n: int, informative: bool) -> tuple[torch.Tensor, list[dict]]:
+        bins = torch.randint(0, len(DIRECTIONS), (n,), generator=generator)
+        noise = torch.randn(n, 24, generator=generator)
+        code = 5.0 * torch.nn.functional.one_hot(bins, 24).float() if informative else 0.0
+        labels = [{"direction": DIRECTIONS[b], "family": ("ego", "landmark")[k % 2]} for k, b in enumerate(bins)]
+        return noise + code, labels
+
+    good = direction_probe(states(800, True), states(400, True))
+    assert good == {"ego": 100.0, "landmark": 100.0, "all": 100.0}
+    noise = direction_probe(states(800, False), states(400, False))
+    assert noise["all"] < 25.0
