@@ -2,12 +2,12 @@
 
 Stage 1 instruction-tunes the VLM (with E3D's 3D positions on its image tokens) to answer every instruction with
 the target's direction, one of eight 45° bins, and a small or big step (:mod:`beacon.data.stage1`). Here the
-Stage-1 VLM of a run scores each of the 16 possible answers by its log-likelihood after the prompt; its choice is
-the most likely one. Printed per family: how often the chosen direction (and the whole answer) is the sample's,
-against two choices that ignore the scene, on the same split: the family's most common direction, and each
-relation's ("behind", "turn left", …) — what the words alone can give. For a landmark instruction the direction
-is fixed by where the named object stands, so a VLM whose choice is far above those levels locates the object; one
-at them does not, and neither can a [NAV] state trained from it.
+Stage-1 VLM of a run scores each of the 16 possible answers (in the run's ``optim.stage1.answer_form``) by its
+log-likelihood after the prompt; its choice is the most likely one. Printed per family: how often the chosen
+direction (and the whole answer) is the sample's, against two choices that ignore the scene, on the same split:
+the family's most common direction, and each relation's ("behind", "turn left", …) — what the words alone can
+give. For a landmark instruction the direction is fixed by where the named object stands, so a VLM whose choice
+is far above those levels locates the object; one at them does not, and neither can a [NAV] state trained from it.
 
 With ``--nav-train N`` the same run's [NAV] state (F_NAV, the final hidden state Stage 2 reads) is probed too: a
 logistic regression from it to the direction bin, fitted on the first N train samples and scored per family on
@@ -27,25 +27,25 @@ import torch
 from tqdm import tqdm
 
 from beacon.data.datamodule import collate
-from beacon.data.stage1 import DIRECTIONS, TEMPLATE
+from beacon.data.stage1 import DIRECTIONS, FORMS, in_form
 from beacon.data.store import open_split
 from beacon.lit.checkpoint import load_stage
 from beacon.models.vlm.ego_aligned import IGNORE_INDEX
 
-ANSWERS = [TEMPLATE.format(direction=d, step=s) for d in DIRECTIONS for s in ("small", "big")]
+ANSWERS = [FORMS["paper"].format(direction=d, step=s) for d in DIRECTIONS for s in ("small", "big")]
 
 
 def direction_of(answer: str) -> str:
-    """The direction bin a templated answer names."""
+    """The direction bin an answer in the paper's template names."""
     return answer.split("the ", 1)[1].split(" region", 1)[0]
 
 
 @torch.no_grad()
-def answer_scores(vlm, samples: list[dict]) -> torch.Tensor:
-    """(len(samples), 16) summed log-likelihood of each of :data:`ANSWERS` (its tokens and the end of sequence)
-    after each sample's prompt."""
+def answer_scores(vlm, samples: list[dict], form: str = "paper") -> torch.Tensor:
+    """(len(samples), 16) summed log-likelihood of each of :data:`ANSWERS`, written in ``form`` (its tokens and the
+    end of sequence), after each sample's prompt."""
     batch = collate([s for s in samples for _ in ANSWERS])
-    output = vlm(batch, answers=ANSWERS * len(samples))
+    output = vlm(batch, answers=[in_form(a, form) for a in ANSWERS] * len(samples))
     logp = torch.log_softmax(output.logits[:, :-1].float(), dim=-1)
     labels = output.labels[:, 1:]
     mask = labels != IGNORE_INDEX
@@ -53,13 +53,13 @@ def answer_scores(vlm, samples: list[dict]) -> torch.Tensor:
     return (token * mask).sum(1).view(len(samples), len(ANSWERS))
 
 
-def probe(vlm, dataset, samples_per_batch: int = 4) -> dict[str, dict]:
+def probe(vlm, dataset, samples_per_batch: int = 4, form: str = "paper") -> dict[str, dict]:
     """family -> {"samples", "direction", "answer", "most_common_direction", "most_common_direction_by_relation"}
     (percentages) over ``dataset``."""
     chosen, truth, relation = defaultdict(list), defaultdict(list), defaultdict(list)
     for start in tqdm(range(0, len(dataset), samples_per_batch), desc="val", leave=False, disable=None):
         samples = [dataset[k] for k in range(start, min(start + samples_per_batch, len(dataset)))]
-        best = answer_scores(vlm, samples).argmax(1).tolist()
+        best = answer_scores(vlm, samples, form).argmax(1).tolist()
         for sample, k in zip(samples, best, strict=True):
             if sample["stage1_answer"] not in ANSWERS:
                 raise ValueError(f"{sample['sample_id']}: answer {sample['stage1_answer']!r} is not a templated one")
@@ -138,8 +138,9 @@ def main() -> None:
     dataset = open_split(args.data, "val")
     result = {}
     for run in args.runs:
-        vlm = load_stage(run / "stage1" / "checkpoints" / "last.ckpt").vlm.eval()
-        result[str(run)] = probe(vlm, dataset)
+        stage1 = load_stage(run / "stage1" / "checkpoints" / "last.ckpt")
+        vlm = stage1.vlm.eval()
+        result[str(run)] = probe(vlm, dataset, form=stage1.answer_form)
         if args.nav_train:
             train = nav_states(vlm, open_split(args.data, "train"), range(args.nav_train))
             nav = direction_probe(train, nav_states(vlm, dataset, range(len(dataset))))

@@ -8,10 +8,16 @@ Front covers [−22.5°, 22.5°). The step is "small" when the target is closer 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 
 DIRECTIONS: tuple[str, ...] = ("Front", "FrontLeft", "Left", "BackLeft", "Back", "BackRight", "Right", "FrontRight")
 TEMPLATE = "Move towards the {direction} region with a {step} step."
+#: How Stage 1 writes an answer (``optim.stage1.answer_form``): the paper's example template, or the same words
+#: with the direction first, so that the position of [NAV] itself predicts it — after the paper's template the
+#: token [NAV] predicts is always "Move" (experiments/foundation/README.md, question 35).
+FORMS: dict[str, str] = {"paper": TEMPLATE, "direction_first": "{direction} region with a {step} step."}
+_STORED = re.compile(r"Move towards the (\w+) region with a (small|big) step\.")
 
 
 def direction_bin(target_xy: Sequence[float]) -> str:
@@ -26,3 +32,15 @@ def answer(target_xy: Sequence[float], d_range: float = 2.4) -> str:
     ``answer((1.0, 1.0)) == "Move towards the FrontLeft region with a small step."``."""
     distance = math.hypot(float(target_xy[0]), float(target_xy[1]))
     return TEMPLATE.format(direction=direction_bin(target_xy), step="small" if distance < d_range else "big")
+
+
+def in_form(stored: str, form: str) -> str:
+    """A stored answer (the paper's template, as the dataset holds it) written in ``form`` of :data:`FORMS`, e.g.
+    ``in_form("Move towards the Left region with a big step.", "direction_first") == "Left region with a big
+    step."``; ValueError for an unknown form or an answer that is not in the template."""
+    if form not in FORMS:
+        raise ValueError(f"unknown Stage-1 answer form {form!r}; one of {sorted(FORMS)}")
+    match = _STORED.fullmatch(stored)
+    if match is None or match.group(1) not in DIRECTIONS:
+        raise ValueError(f"{stored!r} is not a Stage-1 answer in the paper's template")
+    return FORMS[form].format(direction=match.group(1), step=match.group(2))

@@ -17,6 +17,7 @@ import lightning as L
 import torch
 from omegaconf import OmegaConf
 
+from beacon.data.stage1 import FORMS, in_form
 from beacon.geometry import BEVGrid
 from beacon.lit.schedule import warmup_cosine
 from beacon.metrics import NavigationMetric
@@ -68,9 +69,16 @@ class Stage1Module(_Stage):
         super().__init__(model_config, grid, optim)
         self.vlm = build_vlm(OmegaConf.create(model_config), self.grid)
         self.loss = LanguageModellingLoss()
+        self.answer_form = str(optim.get("answer_form", "paper"))
+        if self.answer_form not in FORMS:
+            raise ValueError(f"optim.stage1.answer_form must be one of {sorted(FORMS)}, got {self.answer_form!r}")
+
+    def answers(self, batch: dict) -> list[str]:
+        """The batch's Stage-1 answers in ``optim.stage1.answer_form`` (:data:`beacon.data.stage1.FORMS`)."""
+        return [in_form(answer, self.answer_form) for answer in batch["stage1_answer"]]
 
     def training_step(self, batch: dict, batch_index: int) -> torch.Tensor:
-        loss = self._checked(self.loss(self.vlm(batch, answers=batch["stage1_answer"]), batch), batch, batch_index)
+        loss = self._checked(self.loss(self.vlm(batch, answers=self.answers(batch)), batch), batch, batch_index)
         self.log("stage1/loss", loss, prog_bar=True, batch_size=len(batch["instruction"]))
         return loss
 
