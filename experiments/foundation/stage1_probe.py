@@ -27,7 +27,7 @@ import torch
 from tqdm import tqdm
 
 from beacon.data.datamodule import collate
-from beacon.data.stage1 import DIRECTIONS, FORMS, in_form
+from beacon.data.stage1 import DIRECTIONS, FORMS, in_form, parts
 from beacon.data.store import open_split
 from beacon.lit.checkpoint import load_stage
 from beacon.models.vlm.ego_aligned import IGNORE_INDEX
@@ -37,7 +37,7 @@ ANSWERS = [FORMS["paper"].format(direction=d, step=s) for d in DIRECTIONS for s 
 
 def direction_of(answer: str) -> str:
     """The direction bin an answer in the paper's template names."""
-    return answer.split("the ", 1)[1].split(" region", 1)[0]
+    return parts(answer)[0]
 
 
 @torch.no_grad()
@@ -88,7 +88,7 @@ def probe(vlm, dataset, samples_per_batch: int = 4, form: str = "paper") -> dict
 
 @torch.no_grad()
 def nav_states(vlm, dataset, indices: range, batch_size: int = 32) -> tuple[torch.Tensor, list[dict]]:
-    """F_NAV (N, D) of ``dataset``'s samples at ``indices``, and the samples' direction, family and id."""
+    """F_NAV (N, D) of ``dataset``'s samples at ``indices``, and each sample's direction and family."""
     states, labels = [], []
     for start in tqdm(range(0, len(indices), batch_size), desc="[NAV]", leave=False, disable=None):
         samples = [dataset[k] for k in indices[start : start + batch_size]]

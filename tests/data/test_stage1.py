@@ -48,13 +48,14 @@ def test_step_size_threshold() -> None:
 
 
 def test_an_answer_in_each_form() -> None:
-    from beacon.data.stage1 import FORMS, in_form
+    from beacon.data.stage1 import FORMS, in_form, parts
 
     stored = answer((1.0, 1.0))
     assert in_form(stored, "paper") == stored == "Move towards the FrontLeft region with a small step."
     assert in_form(stored, "direction_first") == "FrontLeft region with a small step."
     assert in_form(answer((-5.0, -0.5)), "direction_first") == "Back region with a big step."
     assert set(FORMS) == {"paper", "direction_first"}
+    assert parts(answer((-5.0, -0.5))) == ("Back", "big")
     with pytest.raises(ValueError, match="unknown Stage-1 answer form"):
         in_form(stored, "reversed")
     with pytest.raises(ValueError, match="not a Stage-1 answer"):

@@ -34,13 +34,20 @@ def answer(target_xy: Sequence[float], d_range: float = 2.4) -> str:
     return TEMPLATE.format(direction=direction_bin(target_xy), step="small" if distance < d_range else "big")
 
 
-def in_form(stored: str, form: str) -> str:
-    """A stored answer (the paper's template, as the dataset holds it) written in ``form`` of :data:`FORMS`, e.g.
-    ``in_form("Move towards the Left region with a big step.", "direction_first") == "Left region with a big
-    step."``; ValueError for an unknown form or an answer that is not in the template."""
-    if form not in FORMS:
-        raise ValueError(f"unknown Stage-1 answer form {form!r}; one of {sorted(FORMS)}")
+def parts(stored: str) -> tuple[str, str]:
+    """(direction, step) of a stored answer (the paper's template, as the dataset holds it); ValueError for an
+    answer that is not in the template."""
     match = _STORED.fullmatch(stored)
     if match is None or match.group(1) not in DIRECTIONS:
         raise ValueError(f"{stored!r} is not a Stage-1 answer in the paper's template")
-    return FORMS[form].format(direction=match.group(1), step=match.group(2))
+    return match.group(1), match.group(2)
+
+
+def in_form(stored: str, form: str) -> str:
+    """A stored answer written in ``form`` of :data:`FORMS`, e.g. ``in_form("Move towards the Left region with a big
+    step.", "direction_first") == "Left region with a big step."``; ValueError for an unknown form or an answer
+    that is not in the template (:func:`parts`)."""
+    if form not in FORMS:
+        raise ValueError(f"unknown Stage-1 answer form {form!r}; one of {sorted(FORMS)}")
+    direction, step = parts(stored)
+    return FORMS[form].format(direction=direction, step=step)

@@ -149,6 +149,7 @@ def linear_probe(
     mean, std = x_train.mean(0), x_train.std(0).clamp_min(1e-6)
     x_train, x_test = (x_train - mean) / std, (x_test - mean) / std
     result: dict[str, Any] = {"train_pixels": len(x_train), "test_pixels": len(x_test)}
+    furniture = (test[1]["category"] >= len(STRUCTURE)).numpy()
     for task, classes in TASKS.items():
         y_train, y_test = train[1][task], test[1][task]
         probe = nn.Linear(x_train.shape[1], classes)
@@ -167,7 +168,6 @@ def linear_probe(
             "accuracy": 100.0 * float(correct.mean()),
             "mean_class_accuracy": 100.0 * float(np.mean([correct[(y_test == c).numpy()].mean() for c in present])),
         }
-        furniture = (test[1]["category"] >= len(STRUCTURE)).numpy()
         block["furniture_accuracy"] = 100.0 * float(correct[furniture].mean()) if furniture.any() else float("nan")
         result[task] = block
     return result
