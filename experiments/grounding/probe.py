@@ -20,6 +20,9 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
     python experiments/grounding/probe.py ... --categories   # + the simulator's category labels (an oracle input)
     python experiments/grounding/probe.py ... --match-scale 8   # a sharper referent match (learns much faster)
     python experiments/grounding/probe.py ... --text tiny_vlm   # the tiny VLM's causal language model reads the words
+    python experiments/grounding/probe.py --fusion convfuser ...  # the paper's decoder
+    python experiments/grounding/probe.py --fusion convfuser --fused-referent --referent-weight 1 ...
+                                             # the paper's decoder, its fused features told where the named object is
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from beacon.metrics.chance import random_object
 from beacon.metrics.evaluation import _breakdown, corrupted_diagnostic, swap_diagnostic
 from beacon.metrics.located import located_share, located_xy
 from beacon.metrics.navigation import per_sample, summarise
+from beacon.models.fusion.convfuser import ConvFuserDecoder
 from beacon.models.fusion.referent import ReferentFusion
 from beacon.models.fusion.xattn import CrossAttentionFusion
 from beacon.models.head.grid_argmax import argmax_xy
@@ -72,8 +76,18 @@ Z_MAX_M = 2.0
 WALLS_Z_MAX_M = 2.5
 CATEGORY_CHANNELS = len(CATEGORIES)
 FIRST_CATEGORY = CHANNELS + OBJECT_CHANNELS + HEIGHT_CHANNELS + 1  # after the wall channel
+
+
+def convfuser(bev_channels: int, nav_dim: int, grid_size: int, grid_extent_m: float, grid_cell_m: float, **options):
+    """The paper's decoder (``fusion=convfuser``) built with the other fusions' positional arguments; the probe's
+    0.2 m grid is the tiny preset's working grid (``work_stride`` 2 on its 0.1 m label grid), so it decodes at 1."""
+    return ConvFuserDecoder(
+        bev_channels, nav_dim, grid_size, grid_extent_m=grid_extent_m, grid_cell_m=grid_cell_m, **options
+    )
+
+
 #: The registered fusion components the probe can train (``--fusion``).
-FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion}
+FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion, "convfuser": convfuser}
 
 
 def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1, z_max: float = Z_MAX_M) -> torch.Tensor:
@@ -269,6 +283,7 @@ class Probe(nn.Module):
         bev_channels: int = 32,
         match_scale: float | None = None,
         text: str = "encoder",
+        fused_referent: bool = False,
     ):
         super().__init__()
         self.colour = colour
@@ -284,6 +299,7 @@ class Probe(nn.Module):
         self.stem = nn.Sequential(*stem)
         self.text = TEXT_ENCODERS[text](vocabulary, width)
         options = {} if match_scale is None else {"match_scale": match_scale}  # fusion=referent's only
+        options |= {"fused_referent": True} if fused_referent else {}  # fusion=convfuser's only
         self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m, **options)
 
     def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
@@ -412,6 +428,11 @@ def main() -> None:
         "--match-scale", type=float, default=None, help="fusion=referent's match_scale (default 1/sqrt(channels))"
     )
     parser.add_argument(
+        "--fused-referent",
+        action="store_true",
+        help="fusion=convfuser: locate the first named object from the fused features (for --referent-weight)",
+    )
+    parser.add_argument(
         "--region-weight", type=float, default=1.0, help="the region BCE's weight (0: train the referent alone)"
     )
     parser.add_argument(
@@ -429,8 +450,14 @@ def main() -> None:
     parser.add_argument("--save", default=None, help="write the trained probe's state dict here (torch.save)")
     parser.add_argument("--load", default=None, help="start from a --save'd state dict (with --steps 0: only score it)")
     args = parser.parse_args()
-    if (args.referent_weight or args.match_scale is not None) and args.fusion != "referent":
-        parser.error("--referent-weight and --match-scale need --fusion referent (it locates the referred objects)")
+    if args.match_scale is not None and args.fusion != "referent":
+        parser.error("--match-scale needs --fusion referent")
+    if args.fused_referent and args.fusion != "convfuser":
+        parser.error("--fused-referent needs --fusion convfuser")
+    if args.referent_weight and not (args.fusion == "referent" or args.fused_referent):
+        parser.error(
+            "--referent-weight needs a fusion that locates the named objects: referent, or convfuser --fused-referent"
+        )
 
     torch.manual_seed(args.seed)
     grid = BEVGrid(6.4, 0.2)
@@ -456,6 +483,7 @@ def main() -> None:
         match_scale=args.match_scale,
         text=args.text,
         width=args.text_width,
+        fused_referent=args.fused_referent,
     )
     if args.load:
         model.load_state_dict(torch.load(args.load))

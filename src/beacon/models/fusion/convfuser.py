@@ -38,6 +38,11 @@ class ConvFuserDecoder(nn.Module):
     direct gradient toward where the target is. The logits do not read it (the paper's decoder is unchanged), so
     with ``guess_weight`` 0 the extra map only costs its linear layer. It needs ``grid_extent_m`` and
     ``grid_cell_m`` (the model builder fills them in).
+
+    With ``fused_referent`` (beyond the paper, a training aid of the same kind): a 1 × 1 convolution of the fused
+    features to one logit per working cell and a softmax over them, returned as :class:`FusionOutput`'s
+    ``referent`` (one slot) for ``loss.referent_weight`` to pull toward the first named object, so that the fuser
+    itself learns to mark the cells that hold what the instruction names. The logits do not read it either.
     """
 
     def __init__(
@@ -54,16 +59,21 @@ class ConvFuserDecoder(nn.Module):
         grid_extent_m: float | None = None,
         grid_cell_m: float | None = None,
         work_stride: int = 1,
+        fused_referent: bool = False,
     ) -> None:
         super().__init__()
         if work_stride < 1 or grid_size % work_stride:
             raise ValueError(f"work_stride {work_stride} must be a positive divisor of the grid size {grid_size}")
         self.work_stride = work_stride
-        self.guess_norm, self.guess = None, None
-        if nav_guess:
+        self.guess_norm, self.guess, self.referent = None, None, None
+        if nav_guess or fused_referent:
             if grid_extent_m is None or grid_cell_m is None:
-                raise ValueError("nav_guess needs grid_extent_m and grid_cell_m, the cells the guess is over")
+                raise ValueError("nav_guess and fused_referent need grid_extent_m and grid_cell_m, the cells they span")
             grid = BEVGrid(grid_extent_m, grid_cell_m)
+        if fused_referent:
+            self.register_buffer("working_centres", cell_centres(grid, grid_size // work_stride), persistent=False)
+            self.referent = nn.Conv2d(fused_channels, 1, 1)
+        if nav_guess:
             if grid.size % guess_size:
                 raise ValueError(f"guess_size {guess_size} must divide the grid size {grid.size}")
             self.register_buffer("centres", cell_centres(grid, guess_size), persistent=False)
@@ -86,8 +96,14 @@ class ConvFuserDecoder(nn.Module):
         if stride > 1:
             logits = F.interpolate(logits, scale_factor=stride, mode="bilinear", align_corners=False)
         logits = logits[:, 0]
-        if self.guess is None:
+        if self.guess is None and self.referent is None:
             return logits
-        # float32 under autocast too: the distribution over the cells and the loss taken on it
-        log_p = torch.log_softmax(self.guess(self.guess_norm(nav)).float(), dim=-1)[:, None]
-        return FusionOutput(logits, None, Referent(log_p, self.centres))
+        # float32 under autocast too: the distributions over the cells and the losses taken on them
+        referent, guess = None, None
+        if self.referent is not None:
+            log_p = torch.log_softmax(self.referent(fused).float().flatten(1), dim=-1)[:, None]
+            referent = Referent(log_p, self.working_centres)
+        if self.guess is not None:
+            log_p = torch.log_softmax(self.guess(self.guess_norm(nav)).float(), dim=-1)[:, None]
+            guess = Referent(log_p, self.centres)
+        return FusionOutput(logits, referent, guess)
