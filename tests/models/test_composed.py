@@ -292,6 +292,35 @@ def test_full_referent_supervises_the_referent_of_fusion_referent_on_a_real_batc
     assert model.head.fusion.keys.weight.grad.abs().sum() > 0
 
 
+def test_the_fused_referent_of_the_papers_decoder_reaches_the_loss_and_the_fuser_on_a_real_batch(tiny_train) -> None:
+    torch.manual_seed(0)
+    overrides = ["experiment=full", "model.fusion.fused_referent=true", "model.loss.referent_weight=1.0"]
+    model = build_model(compose(overrides).model, GRID)
+    landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:2]
+    real_batch = collate([tiny_train[k] for k in [*landmarks, 0, 1]])
+    output = model(real_batch)
+    log_p = output.head.referent.log_p
+    assert log_p.shape == (4, 1, (GRID.size // 2) ** 2)  # the working grid (work_stride 2)
+    terms = model.loss.terms(output.head, real_batch)
+    assert set(terms) == {"region", "referent"}
+    # by hand: the cross-entropy against a Gaussian (σ = loss.referent_sigma_m) around each landmark's first object
+    cells, sigma = output.head.referent.cells, model.loss.referent_sigma_m
+    expected = []
+    for b, referred in enumerate(real_batch["referred_xy"]):
+        if not referred or max(abs(v) for v in referred[0]) >= GRID.extent_m:  # no object, or one off the grid
+            continue
+        q = torch.softmax(-((cells - torch.tensor(referred[0])) ** 2).sum(-1) / (2 * sigma**2), 0)
+        expected.append(-(q * log_p[b, 0]).sum())
+    assert len(expected) >= 2
+    torch.testing.assert_close(terms["referent"], torch.stack(expected).mean())
+    terms["referent"].backward()
+    assert model.head.fusion.referent.weight.grad.abs().sum() > 0
+    assert model.head.fusion.fuser[0].weight.grad.abs().sum() > 0  # the fuser is what it teaches
+    assert model.head.fusion.decoder[0][0].weight.grad is None  # the logits do not read it
+    with pytest.raises(CompositionError, match="referent_weight"):
+        build_model(compose(["experiment=full", "model.loss.referent_weight=1.0"]).model, GRID)
+
+
 @pytest.mark.parametrize(
     ("experiment", "expected_terms"),
     [("full_referent", {"region", "referent", "guess"}), ("full", {"region", "guess"})],

@@ -1,4 +1,5 @@
-"""fusion=convfuser: the paper's decoder, and its optional guess of the target read off [NAV] for the loss alone."""
+"""fusion=convfuser: the paper's decoder, and its optional guess of the target read off [NAV] and referent map of
+its fused features, both for the loss alone."""
 
 from __future__ import annotations
 
@@ -118,3 +119,34 @@ def test_a_work_stride_that_does_not_divide_the_grid_is_refused() -> None:
     for stride in (0, 3):
         with pytest.raises(ValueError, match=f"work_stride {stride}"):
             ConvFuserDecoder(8, 16, GRID.size, work_stride=stride)
+
+
+def test_the_fused_referent_leaves_the_logits_as_they_are_and_maps_the_fusers_output_to_the_working_cells() -> None:
+    torch.manual_seed(0)
+    plain = ConvFuserDecoder(8, 16, GRID.size, work_stride=2).eval()
+    locating = ConvFuserDecoder(
+        8, 16, GRID.size, work_stride=2, fused_referent=True, grid_extent_m=6.4, grid_cell_m=0.2
+    ).eval()
+    missing, unexpected = locating.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and sorted(missing) == ["referent.bias", "referent.weight"]
+    bev, nav, hidden, mask = _inputs()
+    with torch.no_grad():
+        out = locating(bev, nav, hidden, mask)
+        expected_logits = plain(bev, nav, hidden, mask)
+        fused = plain.fuser(torch.cat([_naive_block_mean(bev, 2), plain.nav_to_bev(nav)], dim=1))  # (2, 64, 32, 32)
+        by_hand = torch.einsum("bcij,c->bij", fused, locating.referent.weight[0, :, 0, 0]) + locating.referent.bias
+    assert isinstance(out, FusionOutput) and out.guess is None
+    torch.testing.assert_close(out.logits, expected_logits, rtol=0, atol=0)  # the paper's forward, unchanged
+    log_p = out.referent.log_p
+    assert log_p.shape == (2, 1, 32 * 32) and log_p.dtype == torch.float32
+    torch.testing.assert_close(log_p[:, 0], torch.log_softmax(by_hand.flatten(1), dim=-1), atol=1e-5, rtol=1e-5)
+    fine = GRID.cell_centers()  # the working cells: 2 × 2 blocks of grid cells, row-major
+    expected_cells = torch.stack(
+        [fine[2 * i : 2 * i + 2, 2 * j : 2 * j + 2].reshape(-1, 2).mean(0) for i in range(32) for j in range(32)]
+    )
+    torch.testing.assert_close(out.referent.cells, expected_cells)
+
+
+def test_a_fused_referent_without_its_grid_is_refused() -> None:
+    with pytest.raises(ValueError, match="grid_extent_m"):
+        ConvFuserDecoder(8, 16, GRID.size, fused_referent=True)

@@ -141,6 +141,15 @@ def check_composition(model_cfg: DictConfig) -> None:
         refuse_both_branches_off(
             get_class(model_cfg.image_branch._target_), get_class(model_cfg.geometry_branch._target_)
         )
+    fusion = get_class(model_cfg.fusion._target_) if takes_fusion(head) else None
+    locates = fusion is not None and (
+        getattr(fusion, "locates_referents", False) or model_cfg.fusion.get("fused_referent", False)
+    )
+    if float(model_cfg.loss.get("referent_weight", 0.0)) > 0 and not locates:
+        raise CompositionError(
+            "loss.referent_weight > 0 needs a fusion that locates the named objects: model/fusion=referent, or "
+            "convfuser with model.fusion.fused_referent=true, under a head that takes a fusion"
+        )
     guesses = takes_fusion(head) and model_cfg.fusion.get("nav_guess", False)
     if float(model_cfg.loss.get("guess_weight", 0.0)) > 0 and not guesses:
         raise CompositionError(

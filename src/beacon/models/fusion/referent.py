@@ -50,6 +50,9 @@ class ReferentFusion(nn.Module):
     can supervise, and with ``nav_guess`` the guess (B, 1, S²) that ``loss.guess_weight`` can). ``locate`` returns
     the referent distributions and positions. See the module docstring."""
 
+    #: It always returns where it locates the named objects (``loss.referent_weight`` may supervise them).
+    locates_referents = True
+
     def __init__(
         self,
         bev_channels: int,

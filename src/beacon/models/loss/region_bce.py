@@ -51,7 +51,8 @@ class RegionBCELoss(TermsLoss):
         if self.referent_weight > 0:
             if output.referent is None:
                 raise ValueError(
-                    "loss.referent_weight > 0 needs a fusion that locates the referred objects (model/fusion=referent)"
+                    "loss.referent_weight > 0 needs a fusion that locates the referred objects "
+                    "(model/fusion=referent, or convfuser with model.fusion.fused_referent=true)"
                 )
             referred = batch.get("referred_xy") or [None] * len(target)
             extra = referent_loss(output.referent, referred, self.referent_sigma_m, self.grid_extent_m)
