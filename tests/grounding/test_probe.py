@@ -185,6 +185,22 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
 
 def test_referent_supervision_needs_the_fusion_that_locates_referents(tiny_dataset) -> None:
     base = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--fusion", "xattn"]
-    for flags in (["--referent-weight", "1"], ["--match-scale", "0"]):
-        failed = processes.run([*base, *flags])
-        assert failed.returncode == 2 and "need --fusion referent" in failed.stderr, flags
+    refusals = {
+        "--referent-weight": "needs a fusion that locates the named objects",
+        "--match-scale": "needs --fusion referent",
+        "--fused-referent": "needs --fusion convfuser",
+    }
+    for flag, message in refusals.items():
+        failed = processes.run([*base, flag, *(["1"] if flag != "--fused-referent" else [])])
+        assert failed.returncode == 2 and message in failed.stderr, flag
+    failed = processes.run([*base[:-1], "convfuser", "--referent-weight", "1"])  # the paper's decoder alone: no
+    assert failed.returncode == 2 and "convfuser --fused-referent" in failed.stderr
+
+
+def test_the_papers_decoder_with_its_fused_referent_trains_in_the_probe_and_locates(tmp_path, tiny_dataset) -> None:
+    out = tmp_path / "probe.json"
+    command = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--fusion", "convfuser", "--fused-referent"]
+    command += ["--referent-weight", "1", "--steps", "2", "--batch", "4", "--out", str(out)]
+    assert processes.run(command).returncode == 0
+    last = json.loads(out.read_text())["history"][-1]
+    assert last["step"] == 2 and 0.0 <= last["located_1m"] <= 100.0 and 0.0 <= last["all"] <= 100.0
