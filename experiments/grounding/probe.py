@@ -21,6 +21,7 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
     python experiments/grounding/probe.py ... --match-scale 8   # a sharper referent match (learns much faster)
     python experiments/grounding/probe.py ... --text tiny_vlm   # the tiny VLM's causal language model reads the words
     python experiments/grounding/probe.py --fusion convfuser ...  # the paper's decoder
+    python experiments/grounding/probe.py --fusion convfuser_second ...  # with BEVFusion's SECOND backbone
     python experiments/grounding/probe.py --fusion convfuser --fused-referent --referent-weight 1 ...
                                              # the paper's decoder, its fused features told where the named object is
 """
@@ -36,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from hydra.utils import get_class
+from omegaconf import OmegaConf
 from torch import nn
 from tqdm import tqdm
 from transformers import Qwen2Model
@@ -47,7 +50,6 @@ from beacon.metrics.chance import random_object
 from beacon.metrics.evaluation import _breakdown, corrupted_diagnostic, swap_diagnostic
 from beacon.metrics.located import located_share, located_xy
 from beacon.metrics.navigation import per_sample, summarise
-from beacon.models.fusion.convfuser import ConvFuserDecoder
 from beacon.models.fusion.referent import ReferentFusion
 from beacon.models.fusion.xattn import CrossAttentionFusion
 from beacon.models.head.grid_argmax import argmax_xy
@@ -59,6 +61,7 @@ from beacon.models.vlm.tiny import language_config
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_named_category
 
+CONF = Path(__file__).resolve().parents[2] / "conf"
 #: Lifted channels: mean R, G, B of the pixels landing in the cell, the fraction of them above OBSTACLE_M,
 #: whether any pixel landed there, (``--object-colour``) the mean R, G, B of the pixels above OBSTACLE_M only,
 #: (``--heights``) the fraction of the cell's pixels in each height band between HEIGHT_EDGES_M and (``--walls``)
@@ -78,16 +81,28 @@ CATEGORY_CHANNELS = len(CATEGORIES)
 FIRST_CATEGORY = CHANNELS + OBJECT_CHANNELS + HEIGHT_CHANNELS + 1  # after the wall channel
 
 
-def convfuser(bev_channels: int, nav_dim: int, grid_size: int, grid_extent_m: float, grid_cell_m: float, **options):
-    """The paper's decoder (``fusion=convfuser``) built with the other fusions' positional arguments; the probe's
-    0.2 m grid is the tiny preset's working grid (``work_stride`` 2 on its 0.1 m label grid), so it decodes at 1."""
-    return ConvFuserDecoder(
-        bev_channels, nav_dim, grid_size, grid_extent_m=grid_extent_m, grid_cell_m=grid_cell_m, **options
-    )
+def paper_decoder(name: str):
+    """The paper's decoder ``fusion=<name>`` (convfuser or convfuser_second) with its conf/model/fusion/ options,
+    taking the other fusions' positional arguments. The probe's 0.2 m grid is the tiny preset's working grid
+    (``work_stride`` 2 on its 0.1 m label grid), so it decodes at ``work_stride`` 1."""
+    options = OmegaConf.to_container(OmegaConf.load(CONF / "model" / "fusion" / f"{name}.yaml"))
+    decoder = get_class(options.pop("_target_"))
+    options |= {"work_stride": 1} if "work_stride" in options else {}
+
+    def build(bev_channels: int, nav_dim: int, grid_size: int, grid_extent_m: float, grid_cell_m: float, **extra):
+        grid = {"grid_extent_m": grid_extent_m, "grid_cell_m": grid_cell_m} if "nav_guess" in options else {}
+        return decoder(bev_channels, nav_dim, grid_size, **(options | grid | extra))
+
+    return build
 
 
 #: The registered fusion components the probe can train (``--fusion``).
-FUSIONS = {"xattn": CrossAttentionFusion, "referent": ReferentFusion, "convfuser": convfuser}
+FUSIONS = {
+    "xattn": CrossAttentionFusion,
+    "referent": ReferentFusion,
+    "convfuser": paper_decoder("convfuser"),
+    "convfuser_second": paper_decoder("convfuser_second"),
+}
 
 
 def lift_observation_features(batch: dict, grid: BEVGrid, stride: int = 1, z_max: float = Z_MAX_M) -> torch.Tensor:
