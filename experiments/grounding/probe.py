@@ -90,6 +90,7 @@ def paper_decoder(name: str):
     options |= {"work_stride": 1} if "work_stride" in options else {}
 
     def build(bev_channels: int, nav_dim: int, grid_size: int, grid_extent_m: float, grid_cell_m: float, **extra):
+        # convfuser takes the grid for its guess and fused referent; convfuser_second takes no grid
         grid = {"grid_extent_m": grid_extent_m, "grid_cell_m": grid_cell_m} if "nav_guess" in options else {}
         return decoder(bev_channels, nav_dim, grid_size, **(options | grid | extra))
 

@@ -204,3 +204,24 @@ def test_the_papers_decoder_with_its_fused_referent_trains_in_the_probe_and_loca
     assert processes.run(command).returncode == 0
     last = json.loads(out.read_text())["history"][-1]
     assert last["step"] == 2 and 0.0 <= last["located_1m"] <= 100.0 and 0.0 <= last["all"] <= 100.0
+
+
+def test_the_papers_decoders_are_built_from_their_conf_files_on_the_probes_working_grid() -> None:
+    from omegaconf import OmegaConf
+    from probe import CONF, FUSIONS
+
+    from beacon.models.fusion.convfuser_second import ConvFuserSECONDDecoder
+
+    second = FUSIONS["convfuser_second"](32, 128, 32, 3.2, 0.2)
+    layout = OmegaConf.load(CONF / "model" / "fusion" / "convfuser_second.yaml")
+    assert isinstance(second, ConvFuserSECONDDecoder) and second.work_stride == 1
+    stages = second.backbone.stages
+    assert [stage[0].out_channels for stage in stages] == list(layout.out_channels)
+    assert [stage[0].stride[0] for stage in stages] == list(layout.strides)
+    plain = FUSIONS["convfuser"](32, 128, 32, 3.2, 0.2, fused_referent=True)
+    assert (
+        plain.work_stride == 1
+        and plain.fuser[0].out_channels == OmegaConf.load(CONF / "model/fusion/convfuser.yaml").fused_channels
+    )
+    logits = plain(torch.randn(2, 32, 32, 32), torch.randn(2, 128), None, None).logits
+    assert logits.shape == (2, 32, 32)  # decoded on the probe's 32-cell grid itself
