@@ -43,7 +43,7 @@ def test_a_forked_command_gives_what_a_fresh_interpreter_gives(tmp_path) -> None
         (["-m", "beacon.registry", "json=true"], 2, "unrecognized arguments: json=true"),  # argparse's usage
         (["-m", "beacon.registry"], 0, "TorchScatterExtension"),  # a module that imports itself: one registry
         (["-m", "beacon.eval", "--cfg", "job", "split=train"], 0, "split: train"),
-        ([str(probe), "--fusion", "xattn", "--match-scale", "8"], 2, "need --fusion referent"),  # a script
+        ([str(probe), "--fusion", "xattn", "--match-scale", "8"], 2, "needs --fusion referent"),  # a script
     ):
         command = [sys.executable, *arguments]
         assert processes.zygote().takes(command, {"cwd": tmp_path})
