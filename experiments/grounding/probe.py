@@ -37,7 +37,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from hydra.utils import get_class
 from omegaconf import OmegaConf
 from torch import nn
 from tqdm import tqdm
@@ -50,6 +49,7 @@ from beacon.metrics.chance import random_object
 from beacon.metrics.evaluation import _breakdown, corrupted_diagnostic, swap_diagnostic
 from beacon.metrics.located import located_share, located_xy
 from beacon.metrics.navigation import per_sample, summarise
+from beacon.models.composed import instantiate_with
 from beacon.models.fusion.referent import ReferentFusion
 from beacon.models.fusion.xattn import CrossAttentionFusion
 from beacon.models.head.grid_argmax import argmax_xy
@@ -82,17 +82,18 @@ FIRST_CATEGORY = CHANNELS + OBJECT_CHANNELS + HEIGHT_CHANNELS + 1  # after the w
 
 
 def paper_decoder(name: str):
-    """The paper's decoder ``fusion=<name>`` (convfuser or convfuser_second) with its conf/model/fusion/ options,
-    taking the other fusions' positional arguments. The probe's 0.2 m grid is the tiny preset's working grid
-    (``work_stride`` 2 on its 0.1 m label grid), so it decodes at ``work_stride`` 1."""
-    options = OmegaConf.to_container(OmegaConf.load(CONF / "model" / "fusion" / f"{name}.yaml"))
-    decoder = get_class(options.pop("_target_"))
-    options |= {"work_stride": 1} if "work_stride" in options else {}
+    """The paper's decoder ``fusion=<name>`` (convfuser or convfuser_second) from its conf/model/fusion/ file, built
+    as the model builder builds it (:func:`~beacon.models.composed.instantiate_with`) from the other fusions'
+    positional arguments. The probe's 0.2 m grid is the tiny preset's working grid (``work_stride`` 2 on its 0.1 m
+    label grid), so it decodes at ``work_stride`` 1."""
+    node = OmegaConf.load(CONF / "model" / "fusion" / f"{name}.yaml")
+    if "work_stride" in node:
+        node.work_stride = 1
 
     def build(bev_channels: int, nav_dim: int, grid_size: int, grid_extent_m: float, grid_cell_m: float, **extra):
-        # convfuser takes the grid for its guess and fused referent; convfuser_second takes no grid
-        grid = {"grid_extent_m": grid_extent_m, "grid_cell_m": grid_cell_m} if "nav_guess" in options else {}
-        return decoder(bev_channels, nav_dim, grid_size, **(options | grid | extra))
+        context = {"bev_channels": bev_channels, "nav_dim": nav_dim, "grid_size": grid_size}
+        context |= {"grid_extent_m": grid_extent_m, "grid_cell_m": grid_cell_m}
+        return instantiate_with(OmegaConf.merge(node, extra), context)
 
     return build
 

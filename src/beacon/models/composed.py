@@ -150,7 +150,7 @@ def check_composition(model_cfg: DictConfig) -> None:
             "loss.referent_weight > 0 needs a fusion that locates the named objects: model/fusion=referent, or "
             "convfuser with model.fusion.fused_referent=true, under a head that takes a fusion"
         )
-    guesses = takes_fusion(head) and model_cfg.fusion.get("nav_guess", False)
+    guesses = fusion is not None and model_cfg.fusion.get("nav_guess", False)
     if float(model_cfg.loss.get("guess_weight", 0.0)) > 0 and not guesses:
         raise CompositionError(
             "loss.guess_weight > 0 needs a fusion that guesses the target: model/fusion=referent or convfuser "
