@@ -301,6 +301,7 @@ class Probe(nn.Module):
         match_scale: float | None = None,
         text: str = "encoder",
         fused_referent: bool = False,
+        nav_start_size: int | None = None,
     ):
         super().__init__()
         self.colour = colour
@@ -317,6 +318,7 @@ class Probe(nn.Module):
         self.text = TEXT_ENCODERS[text](vocabulary, width)
         options = {} if match_scale is None else {"match_scale": match_scale}  # fusion=referent's only
         options |= {"fused_referent": True} if fused_referent else {}  # fusion=convfuser's only
+        options |= {"start_size": nav_start_size} if nav_start_size is not None else {}  # the paper's decoders' only
         self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m, **options)
 
     def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
@@ -450,6 +452,12 @@ def main() -> None:
         help="fusion=convfuser: locate the first named object from the fused features (for --referent-weight)",
     )
     parser.add_argument(
+        "--nav-start-size",
+        type=int,
+        default=None,
+        help="the paper's decoders: the NAV->BEV projection's seed grid, cells a side (conf: 8)",
+    )
+    parser.add_argument(
         "--region-weight", type=float, default=1.0, help="the region BCE's weight (0: train the referent alone)"
     )
     parser.add_argument(
@@ -469,6 +477,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.match_scale is not None and args.fusion != "referent":
         parser.error("--match-scale needs --fusion referent")
+    if args.nav_start_size is not None and not args.fusion.startswith("convfuser"):
+        parser.error("--nav-start-size needs --fusion convfuser or convfuser_second")
     if args.fused_referent and args.fusion != "convfuser":
         parser.error("--fused-referent needs --fusion convfuser")
     if args.referent_weight and not (args.fusion == "referent" or args.fused_referent):
@@ -501,6 +511,7 @@ def main() -> None:
         text=args.text,
         width=args.text_width,
         fused_referent=args.fused_referent,
+        nav_start_size=args.nav_start_size,
     )
     if args.load:
         model.load_state_dict(torch.load(args.load))
