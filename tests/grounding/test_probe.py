@@ -189,6 +189,7 @@ def test_referent_supervision_needs_the_fusion_that_locates_referents(tiny_datas
         "--referent-weight": "needs a fusion that locates the named objects",
         "--match-scale": "needs --fusion referent",
         "--fused-referent": "needs --fusion convfuser",
+        "--nav-start-size": "needs --fusion convfuser or convfuser_second",
     }
     for flag, message in refusals.items():
         failed = processes.run([*base, flag, *(["1"] if flag != "--fused-referent" else [])])
@@ -225,3 +226,6 @@ def test_the_papers_decoders_are_built_from_their_conf_files_on_the_probes_worki
     )
     logits = plain(torch.randn(2, 32, 32, 32), torch.randn(2, 128), None, None).logits
     assert logits.shape == (2, 32, 32)  # decoded on the probe's 32-cell grid itself
+    seeded = FUSIONS["convfuser"](32, 128, 32, 3.2, 0.2, start_size=1)  # --nav-start-size 1
+    assert seeded.nav_to_bev.linear.out_features == seeded.nav_to_bev.channels  # one seed cell
+    assert len(seeded.nav_to_bev.up) == 5  # 1 -> 2 -> 4 -> 8 -> 16 -> 32
