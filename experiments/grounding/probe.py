@@ -302,6 +302,7 @@ class Probe(nn.Module):
         text: str = "encoder",
         fused_referent: bool = False,
         nav_start_size: int | None = None,
+        normalize_bev: bool = False,
     ):
         super().__init__()
         self.colour = colour
@@ -319,6 +320,7 @@ class Probe(nn.Module):
         options = {} if match_scale is None else {"match_scale": match_scale}  # fusion=referent's only
         options |= {"fused_referent": True} if fused_referent else {}  # fusion=convfuser's only
         options |= {"start_size": nav_start_size} if nav_start_size is not None else {}  # the paper's decoders' only
+        options |= {"normalize_bev": True} if normalize_bev else {}  # the paper's decoders' only
         self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m, **options)
 
     def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
@@ -458,6 +460,11 @@ def main() -> None:
         help="the paper's decoders: the NAV->BEV projection's seed grid, cells a side (conf: 8)",
     )
     parser.add_argument(
+        "--normalize-bev",
+        action="store_true",
+        help="the paper's decoders: BatchNorm F_BEV before the fuser concatenates it with the NAV map",
+    )
+    parser.add_argument(
         "--region-weight", type=float, default=1.0, help="the region BCE's weight (0: train the referent alone)"
     )
     parser.add_argument(
@@ -477,8 +484,9 @@ def main() -> None:
     args = parser.parse_args()
     if args.match_scale is not None and args.fusion != "referent":
         parser.error("--match-scale needs --fusion referent")
-    if args.nav_start_size is not None and not args.fusion.startswith("convfuser"):
-        parser.error("--nav-start-size needs --fusion convfuser or convfuser_second")
+    for flag, value in (("--nav-start-size", args.nav_start_size), ("--normalize-bev", args.normalize_bev)):
+        if value not in (None, False) and not args.fusion.startswith("convfuser"):
+            parser.error(f"{flag} needs --fusion convfuser or convfuser_second")
     if args.fused_referent and args.fusion != "convfuser":
         parser.error("--fused-referent needs --fusion convfuser")
     if args.referent_weight and not (args.fusion == "referent" or args.fused_referent):
@@ -512,6 +520,7 @@ def main() -> None:
         width=args.text_width,
         fused_referent=args.fused_referent,
         nav_start_size=args.nav_start_size,
+        normalize_bev=args.normalize_bev,
     )
     if args.load:
         model.load_state_dict(torch.load(args.load))

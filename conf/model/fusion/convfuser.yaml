@@ -6,6 +6,7 @@ fused_channels: 64
 start_size: 8
 nav_guess: false          # beyond the paper: a guess of the target's cell read off [NAV], for loss.guess_weight only
 guess_size: 32            # the guess's cells a side (must divide the grid size)
+normalize_bev: false      # BatchNorm F_BEV before the concatenation (both inputs at unit scale, as in BEVFusion)
 fused_referent: false     # beyond the paper: the fused features locate the named object, for loss.referent_weight only
 # > 1: decode on a grid this many times coarser, logits upsampled to the label grid. 2 for the tiny presets
 # (G = 64): the grouped Stage-2 step 0.60x stride 1's (0.32x the per-sample step), the metrics kept on two seeds

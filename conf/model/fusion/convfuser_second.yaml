@@ -6,6 +6,7 @@ _target_: beacon.models.fusion.convfuser_second.ConvFuserSECONDDecoder
 nav_channels: 32
 fused_channels: 64
 start_size: 8
+normalize_bev: false      # BatchNorm F_BEV before the concatenation (both inputs at unit scale, as in BEVFusion)
 out_channels: [32, 64]
 layer_nums: [3, 3]
 strides: [1, 2]

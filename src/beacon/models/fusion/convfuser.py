@@ -19,7 +19,7 @@ def conv_bn_relu(cin: int, cout: int) -> nn.Sequential:
 
 @register("fusion", "convfuser")
 class ConvFuserDecoder(nn.Module):
-    """logits = Conv1×1(Conv3×3-BN-ReLU×2(backbone(ConvFuser([F_BEV, NavToBEV(F_NAV)])))).
+    """logits = Conv1×1(Conv3×3-BN-ReLU×2(backbone(ConvFuser([norm(F_BEV), NavToBEV(F_NAV)])))).
 
     ConvFuser (mit-han-lab/bevfusion ``fusers/conv.py``): concatenate on channels → Conv2d 3×3 without bias → BN →
     ReLU. ``backbone`` (B, fused_channels, G, G) -> (B, backbone.out_channels, G, G) runs between the fuser and the
@@ -31,6 +31,10 @@ class ConvFuserDecoder(nn.Module):
     to G × G (``align_corners=False``: each coarse value sits at its block's centre) — BEVFusion's segmentation head
     likewise resamples its BEV input to the grid it decodes on (``BEVGridTransform``). The per-instruction
     convolutions then cost about 1 / s² as much. s = 1 (the default) is the paper's decoder at the label grid.
+
+    ``normalize_bev`` puts a BatchNorm on F_BEV before the concatenation, so that both inputs reach the fuser at
+    unit scale, as BEVFusion's camera and LiDAR BEV maps do (each leaves a Conv-BN-ReLU block); the NAV map leaves
+    :class:`NavToBEV`'s BN-ReLU.
 
     With ``nav_guess`` (beyond the paper, a training aid that leaves the forward map as it is): a linear map of the
     LayerNormed [NAV] state to one logit per cell of a ``guess_size`` grid and a softmax over them, returned as
@@ -60,6 +64,7 @@ class ConvFuserDecoder(nn.Module):
         grid_cell_m: float | None = None,
         work_stride: int = 1,
         fused_referent: bool = False,
+        normalize_bev: bool = False,
     ) -> None:
         super().__init__()
         if work_stride < 1 or grid_size % work_stride:
@@ -79,6 +84,7 @@ class ConvFuserDecoder(nn.Module):
             self.register_buffer("centres", cell_centres(grid, guess_size), persistent=False)
             self.guess_norm = nn.LayerNorm(nav_dim)
             self.guess = nn.Linear(nav_dim, guess_size * guess_size)
+        self.bev_norm = nn.BatchNorm2d(bev_channels) if normalize_bev else nn.Identity()
         self.nav_to_bev = NavToBEV(nav_dim, grid_size // work_stride, nav_channels, start_size)
         self.fuser = conv_bn_relu(bev_channels + nav_channels, fused_channels)
         self.backbone = nn.Identity() if backbone is None else backbone
@@ -91,7 +97,7 @@ class ConvFuserDecoder(nn.Module):
         stride = self.work_stride
         if stride > 1:
             bev = F.avg_pool2d(bev, stride)
-        fused = self.fuser(torch.cat([bev, self.nav_to_bev(nav)], dim=1))
+        fused = self.fuser(torch.cat([self.bev_norm(bev), self.nav_to_bev(nav)], dim=1))
         logits = self.decoder(self.backbone(fused))
         if stride > 1:
             logits = F.interpolate(logits, scale_factor=stride, mode="bilinear", align_corners=False)

@@ -81,10 +81,20 @@ class ConvFuserSECONDDecoder(ConvFuserDecoder):
         nav_channels: int = 32,
         fused_channels: int = 64,
         start_size: int = 8,
+        normalize_bev: bool = False,
     ) -> None:
         backbone = SECONDFPN(fused_channels, out_channels, layer_nums, strides, upsample_channels)
         if grid_size % backbone.total_stride:
             raise ValueError(
                 f"the BEV grid size {grid_size} must divide by the backbone's stride {backbone.total_stride}"
             )
-        super().__init__(bev_channels, nav_dim, grid_size, nav_channels, fused_channels, start_size, backbone)
+        super().__init__(
+            bev_channels,
+            nav_dim,
+            grid_size,
+            nav_channels,
+            fused_channels,
+            start_size,
+            backbone,
+            normalize_bev=normalize_bev,
+        )
