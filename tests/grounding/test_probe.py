@@ -190,9 +190,10 @@ def test_referent_supervision_needs_the_fusion_that_locates_referents(tiny_datas
         "--match-scale": "needs --fusion referent",
         "--fused-referent": "needs --fusion convfuser",
         "--nav-start-size": "needs --fusion convfuser or convfuser_second",
+        "--normalize-bev": "needs --fusion convfuser or convfuser_second",
     }
     for flag, message in refusals.items():
-        failed = processes.run([*base, flag, *(["1"] if flag != "--fused-referent" else [])])
+        failed = processes.run([*base, flag, *(["1"] if flag not in ("--fused-referent", "--normalize-bev") else [])])
         assert failed.returncode == 2 and message in failed.stderr, flag
     failed = processes.run([*base[:-1], "convfuser", "--referent-weight", "1"])  # the paper's decoder alone: no
     assert failed.returncode == 2 and "convfuser --fused-referent" in failed.stderr
@@ -229,3 +230,6 @@ def test_the_papers_decoders_are_built_from_their_conf_files_on_the_probes_worki
     seeded = FUSIONS["convfuser"](32, 128, 32, 3.2, 0.2, start_size=1)  # --nav-start-size 1
     assert seeded.nav_to_bev.linear.out_features == seeded.nav_to_bev.channels  # one seed cell
     assert len(seeded.nav_to_bev.up) == 5  # 1 -> 2 -> 4 -> 8 -> 16 -> 32
+    for name in ("convfuser", "convfuser_second"):  # --normalize-bev
+        assert isinstance(FUSIONS[name](32, 128, 32, 3.2, 0.2, normalize_bev=True).bev_norm, torch.nn.BatchNorm2d)
+        assert isinstance(FUSIONS[name](32, 128, 32, 3.2, 0.2).bev_norm, torch.nn.Identity)  # their conf: off

@@ -150,3 +150,23 @@ def test_the_fused_referent_leaves_the_logits_as_they_are_and_maps_the_fusers_ou
 def test_a_fused_referent_without_its_grid_is_refused() -> None:
     with pytest.raises(ValueError, match="grid_extent_m"):
         ConvFuserDecoder(8, 16, GRID.size, fused_referent=True)
+
+
+def test_normalize_bev_hands_the_fuser_f_bev_at_zero_mean_and_unit_variance_per_channel() -> None:
+    torch.manual_seed(0)
+    plain = ConvFuserDecoder(8, 16, GRID.size)
+    normalizing = ConvFuserDecoder(8, 16, GRID.size, normalize_bev=True)
+    missing, unexpected = normalizing.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and all(key.startswith("bev_norm.") for key in missing) and missing
+    bev, nav, hidden, mask = _inputs()
+    bev = 0.03 * bev + 0.5  # small and off-centre, as a BEV encoder's output at initialisation
+    seen = {}
+    for name, decoder in (("plain", plain), ("normalizing", normalizing)):
+        decoder.fuser.register_forward_pre_hook(lambda module, args, name=name: seen.setdefault(name, args[0]))
+        decoder(bev, nav, hidden, mask)
+    torch.testing.assert_close(seen["plain"][:, :8], bev, rtol=0, atol=0)  # the paper's input, unchanged by default
+    by_hand = (bev - bev.mean((0, 2, 3), keepdim=True)) / torch.sqrt(
+        bev.var((0, 2, 3), unbiased=False, keepdim=True) + 1e-5
+    )
+    torch.testing.assert_close(seen["normalizing"][:, :8], by_hand, atol=1e-4, rtol=1e-4)
+    torch.testing.assert_close(seen["normalizing"][:, 8:], seen["plain"][:, 8:])  # the NAV map as it was
