@@ -24,6 +24,8 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
     python experiments/grounding/probe.py --fusion convfuser_second ...  # with BEVFusion's SECOND backbone
     python experiments/grounding/probe.py --fusion convfuser --fused-referent --referent-weight 1 ...
                                              # the paper's decoder, its fused features told where the named object is
+    python experiments/grounding/probe.py --fusion convfuser --normalize-bev ...  # F_BEV BatchNormed before the fuser
+    python experiments/grounding/probe.py --fusion convfuser --nav-start-size 1 ...  # the NAV map from one seed cell
 """
 
 from __future__ import annotations
