@@ -1,0 +1,129 @@
+"""Synthetic binding check: can a fusion mark the cells whose category the instruction names, when the BEV features
+are the categories themselves?
+
+Each sample is a G × G grid (the probe's 32 cells) holding ``--objects`` axis-aligned boxes of distinct categories
+out of ``--categories``, given to the fusion as one-hot category channels (B, K, G, G); the "instruction" is one
+of the present categories, read by a learnt embedding (B, D). The target region is the named box's cells, moved
+``--offset`` cells along +x ("in front of the named box"). Trained with the region BCE (pos_weight 10) as the
+probe; scored on a fixed held-out set by whether the argmax cell lies in the target region (``hit``, %), and for
+``--offset 0`` whether it lies in some other box (``other_box``, %: picking a box without reading the words gives
+``hit`` about 100 / objects). Usage::
+
+    python experiments/grounding/binding.py --fusion convfuser --out experiments/grounding/binding_runs/convfuser.json
+    python experiments/grounding/binding.py --fusion referent ...   # the dot-product fusion, for comparison
+    python experiments/grounding/binding.py --fusion convfuser --offset 5 ...  # the target 1 m beyond the box
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from probe import FUSIONS  # noqa: E402  (the probe's fusions, the paper's decoders built from their conf files)
+
+from beacon.geometry import BEVGrid  # noqa: E402
+from beacon.models.kinds import FusionOutput  # noqa: E402
+
+GRID = BEVGrid(6.4, 0.2)  # the probe's grid: 32 cells a side
+
+
+def draw(count: int, categories: int, objects: int, offset: int, generator: torch.Generator):
+    """-> features (count, categories, G, G) one-hot, named (count,) int64, region (count, G, G) bool, boxes
+    (count, G, G) bool (the cells of any box)."""
+    size = GRID.size
+    features = torch.zeros(count, categories, size, size)
+    region = torch.zeros(count, size, size, dtype=torch.bool)
+    named = torch.zeros(count, dtype=torch.int64)
+    for n in range(count):
+        kinds = torch.randperm(categories, generator=generator)[:objects]
+        for k in kinds.tolist():
+            h, w = torch.randint(3, 7, (2,), generator=generator).tolist()
+            i = int(torch.randint(0, size - h - offset + 1, (1,), generator=generator))
+            j = int(torch.randint(0, size - w + 1, (1,), generator=generator))
+            features[n, k, i : i + h, j : j + w] = 1.0
+        named[n] = kinds[int(torch.randint(objects, (1,), generator=generator))]
+        cells = features[n, named[n]] > 0
+        region[n] = torch.roll(cells, shifts=offset, dims=0)  # rows are x here: +offset cells forward
+        region[n, :offset] = False
+    return features, named, region, features.sum(1) > 0
+
+
+class Binder(nn.Module):
+    """features (B, K, G, G), named (B,) -> logits (B, G, G): a 3 × 3 conv stem, a learnt word embedding and the
+    fusion under test."""
+
+    def __init__(self, fusion: str, categories: int, width: int = 128, bev_channels: int = 32) -> None:
+        super().__init__()
+        self.stem = nn.Conv2d(categories, bev_channels, 3, padding=1)
+        self.words = nn.Embedding(categories, width)
+        self.fusion = FUSIONS[fusion](bev_channels, width, GRID.size, GRID.extent_m, GRID.cell_m)
+
+    def forward(self, features: torch.Tensor, named: torch.Tensor) -> torch.Tensor:
+        nav = self.words(named)
+        hidden, mask = nav[:, None], torch.ones(len(named), 1, dtype=torch.bool)
+        out = self.fusion(self.stem(features), nav, hidden, mask)
+        return out.logits if isinstance(out, FusionOutput) else out
+
+
+def score(model: Binder, held_out: tuple) -> dict:
+    features, named, region, boxes = held_out
+    model.eval()
+    with torch.no_grad():
+        flat = torch.cat([model(features[s : s + 128], named[s : s + 128]) for s in range(0, len(named), 128)])
+    model.train()
+    pick = flat.flatten(1).argmax(1)
+    hit = region.flatten(1).gather(1, pick[:, None])[:, 0]
+    other = boxes.flatten(1).gather(1, pick[:, None])[:, 0] & ~hit
+    return {"hit": 100.0 * hit.float().mean().item(), "other_box": 100.0 * other.float().mean().item()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--fusion", choices=sorted(FUSIONS), default="convfuser")
+    parser.add_argument("--categories", type=int, default=8)
+    parser.add_argument("--objects", type=int, default=4)
+    parser.add_argument("--offset", type=int, default=0, help="the target region this many cells beyond the box")
+    parser.add_argument("--steps", type=int, default=600)
+    parser.add_argument("--batch", type=int, default=16)
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="write the scores as JSON here")
+    args = parser.parse_args()
+    if not 1 <= args.objects <= args.categories:
+        parser.error(f"--objects must be between 1 and --categories ({args.categories})")
+
+    torch.manual_seed(args.seed)
+    held_out = draw(512, args.categories, args.objects, args.offset, torch.Generator().manual_seed(10_000 + args.seed))
+    model = Binder(args.fusion, args.categories)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
+    generator = torch.Generator().manual_seed(args.seed)
+    history, start = [{"step": 0, **score(model, held_out)}], time.time()
+    for step in tqdm(range(1, args.steps + 1), desc="binding"):
+        features, named, region, _ = draw(args.batch, args.categories, args.objects, args.offset, generator)
+        logits = model(features, named)
+        loss = F.binary_cross_entropy_with_logits(logits, region.float(), pos_weight=torch.tensor(10.0))
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        schedule.step()
+        if step % (args.steps // 3) == 0 or step == args.steps:
+            history.append({"step": step, "loss": round(loss.item(), 4), **score(model, held_out)})
+            tqdm.write(json.dumps(history[-1]))
+    result = {"args": vars(args), "seconds": round(time.time() - start, 1), "history": history}
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
