@@ -27,11 +27,11 @@ import torch.nn.functional as F
 from torch import nn
 from tqdm import tqdm
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from probe import FUSIONS  # noqa: E402  (the probe's fusions, the paper's decoders built from their conf files)
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the probe beside this script
+from probe import FUSIONS  # the probe's fusions: the paper's decoders built from their conf files, as it trains them
 
-from beacon.geometry import BEVGrid  # noqa: E402
-from beacon.models.kinds import FusionOutput  # noqa: E402
+from beacon.geometry import BEVGrid
+from beacon.models.kinds import FusionOutput
 
 GRID = BEVGrid(6.4, 0.2)  # the probe's grid: 32 cells a side
 
@@ -96,17 +96,23 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--held-out", type=int, default=512, help="the held-out samples scored")
     parser.add_argument("--out", default=None, help="write the scores as JSON here")
     args = parser.parse_args()
+    if args.steps < 1 or args.held_out < 1:
+        parser.error("--steps and --held-out must be at least 1")
     if not 1 <= args.objects <= args.categories:
         parser.error(f"--objects must be between 1 and --categories ({args.categories})")
 
     torch.manual_seed(args.seed)
-    held_out = draw(512, args.categories, args.objects, args.offset, torch.Generator().manual_seed(10_000 + args.seed))
+    held_out = draw(
+        args.held_out, args.categories, args.objects, args.offset, torch.Generator().manual_seed(10_000 + args.seed)
+    )
     model = Binder(args.fusion, args.categories)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
     generator = torch.Generator().manual_seed(args.seed)
+    scored_at = {max(1, round(args.steps * k / 3)) for k in (1, 2, 3)}
     history, start = [{"step": 0, **score(model, held_out)}], time.time()
     for step in tqdm(range(1, args.steps + 1), desc="binding"):
         features, named, region, _ = draw(args.batch, args.categories, args.objects, args.offset, generator)
@@ -116,7 +122,7 @@ def main() -> None:
         loss.backward()
         optimiser.step()
         schedule.step()
-        if step % (args.steps // 3) == 0 or step == args.steps:
+        if step in scored_at:
             history.append({"step": step, "loss": round(loss.item(), 4), **score(model, held_out)})
             tqdm.write(json.dumps(history[-1]))
     result = {"args": vars(args), "seconds": round(time.time() - start, 1), "history": history}

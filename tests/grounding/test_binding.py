@@ -1,0 +1,40 @@
+"""experiments/grounding/binding.py: the synthetic boxes, their target regions, and a short run's scores."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from tests import processes
+
+BINDING = Path(__file__).resolve().parents[2] / "experiments" / "grounding" / "binding.py"
+
+
+def test_each_sample_holds_distinct_boxes_and_the_region_is_the_named_box_moved_forward() -> None:
+    from binding import draw
+
+    for offset in (0, 5):
+        features, named, region, boxes = draw(64, 8, 4, offset, torch.Generator().manual_seed(3))
+        for n in range(64):
+            present = [k for k in range(8) if features[n, k].any()]
+            assert len(present) == 4 and int(named[n]) in present
+            cells = features[n, named[n]] > 0
+            expected = torch.zeros_like(cells)  # the named box's cells, `offset` rows (cells along +x) further
+            for i, j in cells.nonzero().tolist():
+                expected[i + offset, j] = True  # boxes are placed so that the moved box stays on the grid
+            assert torch.equal(region[n], expected)
+            assert torch.equal(boxes[n], features[n].sum(0) > 0)
+
+
+def test_a_short_run_scores_the_held_out_set_before_and_after_training(tmp_path) -> None:
+    out = tmp_path / "binding.json"
+    command = [sys.executable, str(BINDING), "--steps", "2", "--held-out", "16", "--out", str(out)]
+    assert processes.run(command).returncode == 0
+    history = json.loads(out.read_text())["history"]
+    assert [h["step"] for h in history] == [0, 1, 2]
+    assert all(0.0 <= h["hit"] <= 100.0 and 0.0 <= h["hit"] + h.get("other_box", 0.0) <= 100.0 for h in history)
+    refused = processes.run([sys.executable, str(BINDING), "--objects", "9"])
+    assert refused.returncode == 2 and "--objects must be between 1 and --categories" in refused.stderr
