@@ -4,14 +4,16 @@ are the categories themselves?
 Each sample is a G × G grid (the probe's 32 cells) holding ``--objects`` axis-aligned boxes of distinct categories
 out of ``--categories``, given to the fusion as one-hot category channels (B, K, G, G); the "instruction" is one
 of the present categories, read by a learnt embedding (B, D). The target region is the named box's cells, moved
-``--offset`` cells along +x ("in front of the named box"). Trained with the region BCE (pos_weight 10) as the
-probe; scored on a fixed held-out set by whether the argmax cell lies in the target region (``hit``, %), and for
-``--offset 0`` whether it lies in some other box (``other_box``, %: picking a box without reading the words gives
-``hit`` about 100 / objects). Usage::
+``--offset`` cells along +x (``--relation forward``) or away from the agent at the grid's centre (``behind``, as the
+benchmark's landmark relations are taken from the agent's point of view). Trained with the region BCE
+(pos_weight 10) as the probe; scored on a fixed held-out set by whether the argmax cell lies in the target region
+(``hit``, %), and for ``--offset 0`` whether it lies in some other box (``other_box``, %: picking a box without
+reading the words gives ``hit`` about 100 / objects). Usage::
 
     python experiments/grounding/binding.py --fusion convfuser --out experiments/grounding/binding_runs/convfuser.json
     python experiments/grounding/binding.py --fusion referent ...   # the dot-product fusion, for comparison
     python experiments/grounding/binding.py --fusion convfuser --offset 5 ...  # the target 1 m beyond the box
+    python experiments/grounding/binding.py --fusion convfuser --offset 5 --relation behind ...  # away from the agent
 """
 
 from __future__ import annotations
@@ -36,24 +38,41 @@ from beacon.models.kinds import FusionOutput
 GRID = BEVGrid(6.4, 0.2)  # the probe's grid: 32 cells a side
 
 
-def draw(count: int, categories: int, objects: int, offset: int, generator: torch.Generator):
+def draw(count: int, categories: int, objects: int, offset: int, generator: torch.Generator, relation: str = "forward"):
     """-> features (count, categories, G, G) one-hot, named (count,) int64, region (count, G, G) bool, boxes
-    (count, G, G) bool (the cells of any box)."""
+    (count, G, G) bool (the cells of any box). The region is the named box moved ``offset`` cells along +x
+    (``relation`` "forward") or away from the grid's centre, the agent, along the box centre's bearing ("behind":
+    the move rounded to whole cells; a sample whose moved box would leave the grid is drawn again)."""
     size = GRID.size
     features = torch.zeros(count, categories, size, size)
     region = torch.zeros(count, size, size, dtype=torch.bool)
     named = torch.zeros(count, dtype=torch.int64)
-    for n in range(count):
+    n = 0
+    while n < count:
+        features[n] = 0.0
         kinds = torch.randperm(categories, generator=generator)[:objects]
         for k in kinds.tolist():
             h, w = torch.randint(3, 7, (2,), generator=generator).tolist()
-            i = int(torch.randint(0, size - h - offset + 1, (1,), generator=generator))
+            room = offset if relation == "forward" else 0
+            i = int(torch.randint(0, size - h - room + 1, (1,), generator=generator))
             j = int(torch.randint(0, size - w + 1, (1,), generator=generator))
             features[n, k, i : i + h, j : j + w] = 1.0
         named[n] = kinds[int(torch.randint(objects, (1,), generator=generator))]
         cells = features[n, named[n]] > 0
-        region[n] = torch.roll(cells, shifts=offset, dims=0)  # rows are x here: +offset cells forward
-        region[n, :offset] = False
+        if relation == "forward":
+            region[n] = torch.roll(cells, shifts=offset, dims=0)  # rows are x here: +offset cells forward
+            region[n, :offset] = False
+        else:
+            bearing = cells.nonzero().float().mean(0) - (size - 1) / 2
+            if bearing.norm() < 1.0:
+                continue
+            move = torch.round(offset * bearing / bearing.norm()).long()
+            moved = cells.nonzero() + move
+            if (moved < 0).any() or (moved >= size).any():
+                continue
+            region[n] = False
+            region[n, moved[:, 0], moved[:, 1]] = True
+        n += 1
     return features, named, region, features.sum(1) > 0
 
 
@@ -92,6 +111,12 @@ def main() -> None:
     parser.add_argument("--categories", type=int, default=8)
     parser.add_argument("--objects", type=int, default=4)
     parser.add_argument("--offset", type=int, default=0, help="the target region this many cells beyond the box")
+    parser.add_argument(
+        "--relation",
+        choices=("forward", "behind"),
+        default="forward",
+        help="move the target along +x, or away from the agent at the centre (a landmark's 'behind')",
+    )
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--lr", type=float, default=1e-3)
@@ -106,7 +131,12 @@ def main() -> None:
 
     torch.manual_seed(args.seed)
     held_out = draw(
-        args.held_out, args.categories, args.objects, args.offset, torch.Generator().manual_seed(10_000 + args.seed)
+        args.held_out,
+        args.categories,
+        args.objects,
+        args.offset,
+        torch.Generator().manual_seed(10_000 + args.seed),
+        args.relation,
     )
     model = Binder(args.fusion, args.categories)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
@@ -115,7 +145,9 @@ def main() -> None:
     scored_at = {max(1, round(args.steps * k / 3)) for k in (1, 2, 3)}
     history, start = [{"step": 0, **score(model, held_out)}], time.time()
     for step in tqdm(range(1, args.steps + 1), desc="binding"):
-        features, named, region, _ = draw(args.batch, args.categories, args.objects, args.offset, generator)
+        features, named, region, _ = draw(
+            args.batch, args.categories, args.objects, args.offset, generator, args.relation
+        )
         logits = model(features, named)
         loss = F.binary_cross_entropy_with_logits(logits, region.float(), pos_weight=torch.tensor(10.0))
         optimiser.zero_grad()

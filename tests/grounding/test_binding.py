@@ -38,3 +38,18 @@ def test_a_short_run_scores_the_held_out_set_before_and_after_training(tmp_path)
     assert all(0.0 <= h["hit"] <= 100.0 and 0.0 <= h["hit"] + h.get("other_box", 0.0) <= 100.0 for h in history)
     refused = processes.run([sys.executable, str(BINDING), "--objects", "9"])
     assert refused.returncode == 2 and "--objects must be between 1 and --categories" in refused.stderr
+
+
+def test_behind_moves_the_named_box_away_from_the_agent_at_the_centre_by_the_offset() -> None:
+    from binding import GRID, draw
+
+    features, named, region, _ = draw(64, 8, 4, 5, torch.Generator().manual_seed(4), relation="behind")
+    centre = (GRID.size - 1) / 2
+    for n in range(64):
+        cells = (features[n, named[n]] > 0).nonzero().float()
+        moved = region[n].nonzero().float()
+        assert len(moved) == len(cells)  # the whole box, still on the grid
+        move = moved.mean(0) - cells.mean(0)
+        bearing = cells.mean(0) - centre
+        assert abs(move.norm().item() - 5.0) <= 0.75  # 5 cells, rounded to whole cells per axis
+        assert torch.dot(move, bearing) / (move.norm() * bearing.norm()) > 0.95  # along the bearing, outwards
