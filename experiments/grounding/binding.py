@@ -1,7 +1,7 @@
 """Synthetic binding check: can a fusion mark the cells whose category the instruction names, when the BEV features
 are the categories themselves?
 
-Each sample is a G × G grid (the probe's 32 cells) holding ``--objects`` axis-aligned boxes of distinct categories
+Each sample is a G × G grid (the probe's: 64 cells of 0.2 m) holding ``--objects`` axis-aligned boxes of distinct categories
 out of ``--categories``, given to the fusion as one-hot category channels (B, K, G, G); the "instruction" is one
 of the present categories, read by a learnt embedding (B, D). The target region is the named box's cells, moved
 ``--offset`` cells along +x (``--relation forward``) or away from the agent at the grid's centre (``behind``, as the
@@ -35,7 +35,7 @@ from probe import FUSIONS  # the probe's fusions: the paper's decoders built fro
 from beacon.geometry import BEVGrid
 from beacon.models.kinds import FusionOutput
 
-GRID = BEVGrid(6.4, 0.2)  # the probe's grid: 32 cells a side
+GRID = BEVGrid(6.4, 0.2)  # the probe's grid: 64 cells of 0.2 m a side
 
 
 def draw(count: int, categories: int, objects: int, offset: int, generator: torch.Generator, relation: str = "forward"):
@@ -80,11 +80,11 @@ class Binder(nn.Module):
     """features (B, K, G, G), named (B,) -> logits (B, G, G): a 3 × 3 conv stem, a learnt word embedding and the
     fusion under test."""
 
-    def __init__(self, fusion: str, categories: int, width: int = 128, bev_channels: int = 32) -> None:
+    def __init__(self, fusion: str, categories: int, width: int = 128, bev_channels: int = 32, **options) -> None:
         super().__init__()
         self.stem = nn.Conv2d(categories, bev_channels, 3, padding=1)
         self.words = nn.Embedding(categories, width)
-        self.fusion = FUSIONS[fusion](bev_channels, width, GRID.size, GRID.extent_m, GRID.cell_m)
+        self.fusion = FUSIONS[fusion](bev_channels, width, GRID.size, GRID.extent_m, GRID.cell_m, **options)
 
     def forward(self, features: torch.Tensor, named: torch.Tensor) -> torch.Tensor:
         nav = self.words(named)
@@ -117,6 +117,9 @@ def main() -> None:
         default="forward",
         help="move the target along +x, or away from the agent at the centre (a landmark's 'behind')",
     )
+    parser.add_argument(
+        "--coordinates", action="store_true", help="fusion=convfuser: the cells' coordinate channels in the fuser"
+    )
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--lr", type=float, default=1e-3)
@@ -124,6 +127,8 @@ def main() -> None:
     parser.add_argument("--held-out", type=int, default=512, help="the held-out samples scored")
     parser.add_argument("--out", default=None, help="write the scores as JSON here")
     args = parser.parse_args()
+    if args.coordinates and args.fusion != "convfuser":
+        parser.error("--coordinates needs --fusion convfuser")
     if args.steps < 1 or args.held_out < 1:
         parser.error("--steps and --held-out must be at least 1")
     if not 1 <= args.objects <= args.categories:
@@ -138,7 +143,7 @@ def main() -> None:
         torch.Generator().manual_seed(10_000 + args.seed),
         args.relation,
     )
-    model = Binder(args.fusion, args.categories)
+    model = Binder(args.fusion, args.categories, **({"coordinates": True} if args.coordinates else {}))
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
     generator = torch.Generator().manual_seed(args.seed)

@@ -170,3 +170,21 @@ def test_normalize_bev_hands_the_fuser_f_bev_at_zero_mean_and_unit_variance_per_
     )
     torch.testing.assert_close(seen["normalizing"][:, :8], by_hand, atol=1e-4, rtol=1e-4)
     torch.testing.assert_close(seen["normalizing"][:, 8:], seen["plain"][:, 8:])  # the NAV map as it was
+
+
+def test_coordinates_hand_the_fuser_each_working_cells_position_from_the_agent() -> None:
+    torch.manual_seed(0)
+    placed = ConvFuserDecoder(8, 16, GRID.size, work_stride=2, coordinates=True, grid_extent_m=6.4, grid_cell_m=0.2)
+    seen = {}
+    placed.fuser.register_forward_pre_hook(lambda module, args: seen.setdefault("input", args[0]))
+    placed(*_inputs())
+    coordinates = seen["input"][:, 8 + placed.nav_to_bev.channels :]  # after F_BEV and the NAV map
+    assert coordinates.shape == (2, 5, 32, 32) and torch.equal(coordinates[0], coordinates[1])
+    centres = GRID.cell_centers()  # (G, G, 2) metres; a working cell is the mean of a 2 × 2 block
+    i, j = 5, 27
+    x, y = centres[2 * i : 2 * i + 2, 2 * j : 2 * j + 2].reshape(-1, 2).mean(0) / GRID.extent_m
+    r = torch.hypot(x, y)
+    expected = torch.stack([x, y, r, x / r, y / r])  # x, y, r over the extent, cos and sin of the bearing
+    torch.testing.assert_close(coordinates[0, :, i, j], expected, atol=1e-6, rtol=1e-6)
+    with pytest.raises(ValueError, match="grid_extent_m"):
+        ConvFuserDecoder(8, 16, GRID.size, coordinates=True)

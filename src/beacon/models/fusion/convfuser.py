@@ -7,7 +7,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from beacon.geometry import BEVGrid
-from beacon.models.fusion.cell_coordinates import cell_centres
+from beacon.models.fusion.cell_coordinates import cell_centres, coordinate_channels
 from beacon.models.fusion.nav_to_bev import NavToBEV
 from beacon.models.kinds import FusionOutput, Referent
 from beacon.registry import register
@@ -35,6 +35,10 @@ class ConvFuserDecoder(nn.Module):
     ``normalize_bev`` puts a BatchNorm on F_BEV before the concatenation, so that both inputs reach the fuser at
     unit scale, as BEVFusion's camera and LiDAR BEV maps do (each leaves a Conv-BN-ReLU block); the NAV map leaves
     :class:`NavToBEV`'s BN-ReLU.
+
+    ``coordinates`` (beyond the paper) adds the working cells' coordinate channels (x, y, r / extent, cos θ, sin θ,
+    :func:`~beacon.models.fusion.cell_coordinates.coordinate_channels`) to the concatenation, so that the
+    convolutions know where each cell lies from the agent — the landmark relations are taken from the agent's view.
 
     With ``nav_guess`` (beyond the paper, a training aid that leaves the forward map as it is): a linear map of the
     LayerNormed [NAV] state to one logit per cell of a ``guess_size`` grid and a softmax over them, returned as
@@ -65,16 +69,23 @@ class ConvFuserDecoder(nn.Module):
         work_stride: int = 1,
         fused_referent: bool = False,
         normalize_bev: bool = False,
+        coordinates: bool = False,
     ) -> None:
         super().__init__()
         if work_stride < 1 or grid_size % work_stride:
             raise ValueError(f"work_stride {work_stride} must be a positive divisor of the grid size {grid_size}")
         self.work_stride = work_stride
         self.guess_norm, self.guess, self.referent = None, None, None
-        if nav_guess or fused_referent:
+        if nav_guess or fused_referent or coordinates:
             if grid_extent_m is None or grid_cell_m is None:
-                raise ValueError("nav_guess and fused_referent need grid_extent_m and grid_cell_m, the cells they span")
+                raise ValueError(
+                    "nav_guess, fused_referent and coordinates need grid_extent_m and grid_cell_m, the cells they span"
+                )
             grid = BEVGrid(grid_extent_m, grid_cell_m)
+        if coordinates:
+            self.register_buffer("coordinates", coordinate_channels(grid, grid_size // work_stride), persistent=False)
+        else:
+            self.coordinates = None
         if fused_referent:
             self.register_buffer("working_centres", cell_centres(grid, grid_size // work_stride), persistent=False)
             self.referent = nn.Conv2d(fused_channels, 1, 1)
@@ -86,7 +97,8 @@ class ConvFuserDecoder(nn.Module):
             self.guess = nn.Linear(nav_dim, guess_size * guess_size)
         self.bev_norm = nn.BatchNorm2d(bev_channels) if normalize_bev else nn.Identity()
         self.nav_to_bev = NavToBEV(nav_dim, grid_size // work_stride, nav_channels, start_size)
-        self.fuser = conv_bn_relu(bev_channels + nav_channels, fused_channels)
+        extra = 0 if self.coordinates is None else len(self.coordinates)
+        self.fuser = conv_bn_relu(bev_channels + nav_channels + extra, fused_channels)
         self.backbone = nn.Identity() if backbone is None else backbone
         width = fused_channels if backbone is None else backbone.out_channels
         self.decoder = nn.Sequential(conv_bn_relu(width, width), conv_bn_relu(width, width), nn.Conv2d(width, 1, 1))
@@ -97,7 +109,10 @@ class ConvFuserDecoder(nn.Module):
         stride = self.work_stride
         if stride > 1:
             bev = F.avg_pool2d(bev, stride)
-        fused = self.fuser(torch.cat([self.bev_norm(bev), self.nav_to_bev(nav)], dim=1))
+        inputs = [self.bev_norm(bev), self.nav_to_bev(nav)]
+        if self.coordinates is not None:
+            inputs.append(self.coordinates.to(bev.dtype).expand(len(bev), -1, -1, -1))
+        fused = self.fuser(torch.cat(inputs, dim=1))
         logits = self.decoder(self.backbone(fused))
         if stride > 1:
             logits = F.interpolate(logits, scale_factor=stride, mode="bilinear", align_corners=False)
