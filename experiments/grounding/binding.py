@@ -1,14 +1,14 @@
 """Synthetic binding check: can a fusion mark the cells whose category the instruction names, when the BEV features
 are the categories themselves?
 
-Each sample is a G × G grid (the probe's: 64 cells of 0.2 m) holding ``--objects`` axis-aligned boxes of distinct categories
-out of ``--categories``, given to the fusion as one-hot category channels (B, K, G, G); the "instruction" is one
-of the present categories, read by a learnt embedding (B, D). The target region is the named box's cells, moved
-``--offset`` cells along +x (``--relation forward``) or away from the agent at the grid's centre (``behind``, as the
-benchmark's landmark relations are taken from the agent's point of view). Trained with the region BCE
-(pos_weight 10) as the probe; scored on a fixed held-out set by whether the argmax cell lies in the target region
-(``hit``, %), and for ``--offset 0`` whether it lies in some other box (``other_box``, %: picking a box without
-reading the words gives ``hit`` about 100 / objects). Usage::
+Each sample is a G × G grid (the probe's: 64 cells of 0.2 m) holding ``--objects`` axis-aligned boxes of
+distinct categories out of ``--categories``, given to the fusion as one-hot category channels (B, K, G, G); the
+"instruction" is one of the present categories, read by a learnt embedding (B, D). The target region is the named
+box's cells, moved ``--offset`` cells along +x (``--relation forward``) or away from the agent at the grid's centre
+(``behind``, as the benchmark's landmark relations are taken from the agent's point of view). Trained with the
+region BCE (pos_weight 10) as the probe; scored on a fixed held-out set by whether the argmax cell lies in the
+target region (``hit``, %), and for ``--offset 0`` whether it lies in some other box (``other_box``, %: picking a
+box without reading the words gives ``hit`` about 100 / objects). Usage::
 
     python experiments/grounding/binding.py --fusion convfuser --out experiments/grounding/binding_runs/convfuser.json
     python experiments/grounding/binding.py --fusion referent ...   # the dot-product fusion, for comparison

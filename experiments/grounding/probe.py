@@ -26,6 +26,7 @@ If the probe grounds, the fusion and the data can; the full model's failure is t
                                              # the paper's decoder, its fused features told where the named object is
     python experiments/grounding/probe.py --fusion convfuser --normalize-bev ...  # F_BEV BatchNormed before the fuser
     python experiments/grounding/probe.py --fusion convfuser --nav-start-size 1 ...  # the NAV map from one seed cell
+    python experiments/grounding/probe.py --fusion convfuser --coordinates ...  # the cells' bearings in the fuser
 """
 
 from __future__ import annotations
@@ -305,6 +306,7 @@ class Probe(nn.Module):
         fused_referent: bool = False,
         nav_start_size: int | None = None,
         normalize_bev: bool = False,
+        coordinates: bool = False,
     ):
         super().__init__()
         self.colour = colour
@@ -323,6 +325,7 @@ class Probe(nn.Module):
         options |= {"fused_referent": True} if fused_referent else {}  # fusion=convfuser's only
         options |= {"start_size": nav_start_size} if nav_start_size is not None else {}  # the paper's decoders' only
         options |= {"normalize_bev": True} if normalize_bev else {}  # the paper's decoders' only
+        options |= {"coordinates": True} if coordinates else {}  # fusion=convfuser's only
         self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m, **options)
 
     def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
@@ -467,6 +470,11 @@ def main() -> None:
         help="the paper's decoders: BatchNorm F_BEV before the fuser concatenates it with the NAV map",
     )
     parser.add_argument(
+        "--coordinates",
+        action="store_true",
+        help="fusion=convfuser: the cells' coordinate channels in the fuser's concatenation (beyond the paper)",
+    )
+    parser.add_argument(
         "--region-weight", type=float, default=1.0, help="the region BCE's weight (0: train the referent alone)"
     )
     parser.add_argument(
@@ -489,8 +497,9 @@ def main() -> None:
     for flag, value in (("--nav-start-size", args.nav_start_size), ("--normalize-bev", args.normalize_bev)):
         if value not in (None, False) and not args.fusion.startswith("convfuser"):
             parser.error(f"{flag} needs --fusion convfuser or convfuser_second")
-    if args.fused_referent and args.fusion != "convfuser":
-        parser.error("--fused-referent needs --fusion convfuser")
+    for flag, value in (("--fused-referent", args.fused_referent), ("--coordinates", args.coordinates)):
+        if value and args.fusion != "convfuser":
+            parser.error(f"{flag} needs --fusion convfuser")
     if args.referent_weight and not (args.fusion == "referent" or args.fused_referent):
         parser.error(
             "--referent-weight needs a fusion that locates the named objects: referent, or convfuser --fused-referent"
@@ -523,6 +532,7 @@ def main() -> None:
         fused_referent=args.fused_referent,
         nav_start_size=args.nav_start_size,
         normalize_bev=args.normalize_bev,
+        coordinates=args.coordinates,
     )
     if args.load:
         model.load_state_dict(torch.load(args.load))

@@ -191,9 +191,12 @@ def test_referent_supervision_needs_the_fusion_that_locates_referents(tiny_datas
         "--fused-referent": "needs --fusion convfuser",
         "--nav-start-size": "needs --fusion convfuser or convfuser_second",
         "--normalize-bev": "needs --fusion convfuser or convfuser_second",
+        "--coordinates": "needs --fusion convfuser",
     }
     for flag, message in refusals.items():
-        failed = processes.run([*base, flag, *(["1"] if flag not in ("--fused-referent", "--normalize-bev") else [])])
+        failed = processes.run(
+            [*base, flag, *(["1"] if flag not in ("--fused-referent", "--normalize-bev", "--coordinates") else [])]
+        )
         assert failed.returncode == 2 and message in failed.stderr, flag
     failed = processes.run([*base[:-1], "convfuser", "--referent-weight", "1"])  # the paper's decoder alone: no
     assert failed.returncode == 2 and "convfuser --fused-referent" in failed.stderr
