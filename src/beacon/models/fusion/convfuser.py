@@ -19,7 +19,8 @@ def conv_bn_relu(cin: int, cout: int) -> nn.Sequential:
 
 @register("fusion", "convfuser")
 class ConvFuserDecoder(nn.Module):
-    """logits = Conv1×1(Conv3×3-BN-ReLU×2(backbone(ConvFuser([norm(F_BEV), NavToBEV(F_NAV)])))).
+    """logits = Conv1×1(Conv3×3-BN-ReLU×2(backbone(ConvFuser([norm(F_BEV), NavToBEV(F_NAV)])))), norm the identity
+    unless ``normalize_bev``.
 
     ConvFuser (mit-han-lab/bevfusion ``fusers/conv.py``): concatenate on channels → Conv2d 3×3 without bias → BN →
     ReLU. ``backbone`` (B, fused_channels, G, G) -> (B, backbone.out_channels, G, G) runs between the fuser and the
