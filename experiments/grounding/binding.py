@@ -14,6 +14,7 @@ box without reading the words gives ``hit`` about 100 / objects). Usage::
     python experiments/grounding/binding.py --fusion referent ...   # the dot-product fusion, for comparison
     python experiments/grounding/binding.py --fusion convfuser --offset 5 ...  # the target 1 m beyond the box
     python experiments/grounding/binding.py --fusion convfuser --offset 5 --relation behind ...  # away from the agent
+    python experiments/grounding/binding.py --fusion convfuser --colours 6 ...  # colour and category: a twin to tell
 """
 
 from __future__ import annotations
@@ -38,27 +39,55 @@ from beacon.models.kinds import FusionOutput
 GRID = BEVGrid(6.4, 0.2)  # the probe's grid: 64 cells of 0.2 m a side
 
 
-def draw(count: int, categories: int, objects: int, offset: int, generator: torch.Generator, relation: str = "forward"):
-    """-> features (count, categories, G, G) one-hot, named (count,) int64, region (count, G, G) bool, boxes
-    (count, G, G) bool (the cells of any box). The region is the named box moved ``offset`` cells along +x
-    (``relation`` "forward") or away from the grid's centre, the agent, along the box centre's bearing ("behind":
-    the move rounded to whole cells; a sample whose moved box would leave the grid is drawn again)."""
+def draw(
+    count: int,
+    categories: int,
+    objects: int,
+    offset: int,
+    generator: torch.Generator,
+    relation: str = "forward",
+    colours: int = 0,
+):
+    """-> features (count, categories + colours, G, G) one-hot, named (count,) int64, hue (count,) int64 (the named
+    box's colour; zeros without colours), region (count, G, G) bool, boxes (count, G, G) bool (the cells of any box).
+    The region is the named box moved ``offset`` cells along +x (``relation`` "forward") or away from the grid's
+    centre, the agent, along the box centre's bearing ("behind": the move rounded to whole cells; a sample whose moved
+    box would leave the grid is drawn again). With ``colours`` C > 0 every box also has one of C colours (channels
+    ``categories`` onwards), and one box shares the named box's category in another colour: the words must name both."""
     size = GRID.size
-    features = torch.zeros(count, categories, size, size)
+    features = torch.zeros(count, categories + colours, size, size)
     region = torch.zeros(count, size, size, dtype=torch.bool)
     named = torch.zeros(count, dtype=torch.int64)
+    hue = torch.zeros(count, dtype=torch.int64)
     n = 0
     while n < count:
         features[n] = 0.0
-        kinds = torch.randperm(categories, generator=generator)[:objects]
-        for k in kinds.tolist():
+        if colours:
+            kinds = torch.randperm(categories, generator=generator)[: objects - 1]
+            pick = int(torch.randint(objects - 1, (1,), generator=generator))
+            hues = torch.randint(colours, (objects - 1,), generator=generator)
+            twin = (int(hues[pick]) + 1 + int(torch.randint(colours - 1, (1,), generator=generator))) % colours
+            kinds, hues = torch.cat([kinds, kinds[pick : pick + 1]]), torch.cat([hues, torch.tensor([twin])])
+        else:
+            kinds = torch.randperm(categories, generator=generator)[:objects]
+        placed = []
+        for b, k in enumerate(kinds.tolist()):
             h, w = torch.randint(3, 7, (2,), generator=generator).tolist()
             room = offset if relation == "forward" else 0
             i = int(torch.randint(0, size - h - room + 1, (1,), generator=generator))
             j = int(torch.randint(0, size - w + 1, (1,), generator=generator))
             features[n, k, i : i + h, j : j + w] = 1.0
-        named[n] = kinds[int(torch.randint(objects, (1,), generator=generator))]
-        cells = features[n, named[n]] > 0
+            if colours:
+                features[n, categories + int(hues[b]), i : i + h, j : j + w] = 1.0
+            box = torch.zeros(size, size, dtype=torch.bool)
+            box[i : i + h, j : j + w] = True
+            placed.append(box)
+        if colours:
+            named[n], hue[n] = kinds[pick], hues[pick]
+            cells = placed[pick]
+        else:
+            named[n] = kinds[int(torch.randint(objects, (1,), generator=generator))]
+            cells = features[n, named[n]] > 0
         if relation == "forward":
             region[n] = torch.roll(cells, shifts=offset, dims=0)  # rows are x here: +offset cells forward
             region[n, :offset] = False
@@ -73,33 +102,39 @@ def draw(count: int, categories: int, objects: int, offset: int, generator: torc
             region[n] = False
             region[n, moved[:, 0], moved[:, 1]] = True
         n += 1
-    return features, named, region, features.sum(1) > 0
+    return features, named, hue, region, features[:, :categories].sum(1) > 0
 
 
 class Binder(nn.Module):
-    """features (B, K, G, G), named (B,) -> logits (B, G, G): a 3 × 3 conv stem, a learnt word embedding and the
-    fusion under test."""
+    """features (B, K + C, G, G), named (B,), hue (B,) -> logits (B, G, G): a 3 × 3 conv stem, learnt word
+    embeddings (the category's, plus the colour's when there are colours: a two-word phrase) and the fusion under
+    test."""
 
-    def __init__(self, fusion: str, categories: int, width: int = 128, bev_channels: int = 32, **options) -> None:
+    def __init__(
+        self, fusion: str, categories: int, colours: int = 0, width: int = 128, bev_channels: int = 32, **options
+    ) -> None:
         super().__init__()
-        self.stem = nn.Conv2d(categories, bev_channels, 3, padding=1)
+        self.stem = nn.Conv2d(categories + colours, bev_channels, 3, padding=1)
         self.words = nn.Embedding(categories, width)
+        self.colour_words = nn.Embedding(colours, width) if colours else None
         self.fusion = FUSIONS[fusion](bev_channels, width, GRID.size, GRID.extent_m, GRID.cell_m, **options)
 
-    def forward(self, features: torch.Tensor, named: torch.Tensor) -> torch.Tensor:
+    def forward(self, features: torch.Tensor, named: torch.Tensor, hue: torch.Tensor) -> torch.Tensor:
         nav = self.words(named)
+        if self.colour_words is not None:
+            nav = nav + self.colour_words(hue)
         hidden, mask = nav[:, None], torch.ones(len(named), 1, dtype=torch.bool)
         out = self.fusion(self.stem(features), nav, hidden, mask)
         return out.logits if isinstance(out, FusionOutput) else out
 
 
 def score(model: Binder, held_out: tuple) -> dict:
-    features, named, region, boxes = held_out
+    features, named, hue, region, boxes = held_out
     model.eval()
     with torch.no_grad():
-        flat = torch.cat([model(features[s : s + 128], named[s : s + 128]) for s in range(0, len(named), 128)])
+        chunks = [model(features[s : s + 128], named[s : s + 128], hue[s : s + 128]) for s in range(0, len(named), 128)]
     model.train()
-    pick = flat.flatten(1).argmax(1)
+    pick = torch.cat(chunks).flatten(1).argmax(1)
     hit = region.flatten(1).gather(1, pick[:, None])[:, 0]
     other = boxes.flatten(1).gather(1, pick[:, None])[:, 0] & ~hit
     return {"hit": 100.0 * hit.float().mean().item(), "other_box": 100.0 * other.float().mean().item()}
@@ -120,6 +155,12 @@ def main() -> None:
     parser.add_argument(
         "--coordinates", action="store_true", help="fusion=convfuser: the cells' coordinate channels in the fuser"
     )
+    parser.add_argument(
+        "--colours",
+        type=int,
+        default=0,
+        help="give every box one of this many colours, with a same-category twin of the named box in another",
+    )
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--lr", type=float, default=1e-3)
@@ -133,6 +174,8 @@ def main() -> None:
         parser.error("--steps and --held-out must be at least 1")
     if not 1 <= args.objects <= args.categories:
         parser.error(f"--objects must be between 1 and --categories ({args.categories})")
+    if args.colours and (args.colours < 2 or args.objects < 2):
+        parser.error("--colours needs at least 2 colours and 2 objects (the named box and its twin)")
 
     torch.manual_seed(args.seed)
     held_out = draw(
@@ -142,18 +185,20 @@ def main() -> None:
         args.offset,
         torch.Generator().manual_seed(10_000 + args.seed),
         args.relation,
+        args.colours,
     )
-    model = Binder(args.fusion, args.categories, **({"coordinates": True} if args.coordinates else {}))
+    options = {"coordinates": True} if args.coordinates else {}
+    model = Binder(args.fusion, args.categories, args.colours, **options)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
     generator = torch.Generator().manual_seed(args.seed)
     scored_at = {max(1, round(args.steps * k / 3)) for k in (1, 2, 3)}
     history, start = [{"step": 0, **score(model, held_out)}], time.time()
     for step in tqdm(range(1, args.steps + 1), desc="binding"):
-        features, named, region, _ = draw(
-            args.batch, args.categories, args.objects, args.offset, generator, args.relation
+        features, named, hue, region, _ = draw(
+            args.batch, args.categories, args.objects, args.offset, generator, args.relation, args.colours
         )
-        logits = model(features, named)
+        logits = model(features, named, hue)
         loss = F.binary_cross_entropy_with_logits(logits, region.float(), pos_weight=torch.tensor(10.0))
         optimiser.zero_grad()
         loss.backward()

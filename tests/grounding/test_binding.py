@@ -17,7 +17,7 @@ def test_each_sample_holds_distinct_boxes_and_the_region_is_the_named_box_moved_
     from binding import draw
 
     for offset in (0, 5):
-        features, named, region, boxes = draw(64, 8, 4, offset, torch.Generator().manual_seed(3))
+        features, named, _, region, boxes = draw(64, 8, 4, offset, torch.Generator().manual_seed(3))
         for n in range(64):
             present = [k for k in range(8) if features[n, k].any()]
             assert len(present) == 4 and int(named[n]) in present
@@ -43,7 +43,7 @@ def test_a_short_run_scores_the_held_out_set_before_and_after_training(tmp_path)
 def test_behind_moves_the_named_box_away_from_the_agent_at_the_centre_by_the_offset() -> None:
     from binding import GRID, draw
 
-    features, named, region, _ = draw(64, 8, 4, 5, torch.Generator().manual_seed(4), relation="behind")
+    features, named, _, region, _ = draw(64, 8, 4, 5, torch.Generator().manual_seed(4), relation="behind")
     centre = (GRID.size - 1) / 2
     for n in range(64):
         cells = (features[n, named[n]] > 0).nonzero().float()
@@ -53,3 +53,16 @@ def test_behind_moves_the_named_box_away_from_the_agent_at_the_centre_by_the_off
         bearing = cells.mean(0) - centre
         assert abs(move.norm().item() - 5.0) <= 0.75  # 5 cells, rounded to whole cells per axis
         assert torch.dot(move, bearing) / (move.norm() * bearing.norm()) > 0.95  # along the bearing, outwards
+
+
+def test_with_colours_the_named_box_has_a_twin_of_its_category_in_another_colour() -> None:
+    from binding import draw
+
+    features, named, hue, region, boxes = draw(64, 8, 4, 0, torch.Generator().manual_seed(5), colours=6)
+    assert features.shape[1] == 8 + 6
+    for n in range(64):
+        category, colour = features[n, named[n]] > 0, features[n, 8 + hue[n]] > 0
+        assert torch.equal(region[n], region[n] & category & colour) and region[n].any()  # the named box itself
+        twins = [c for c in range(6) if c != hue[n] and ((features[n, 8 + c] > 0) & category).any()]
+        assert twins  # the same category in another colour: the category alone does not tell them apart
+        assert torch.equal(boxes[n], features[n, :8].sum(0) > 0)
