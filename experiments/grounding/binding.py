@@ -26,7 +26,6 @@ import time
 from pathlib import Path
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 from tqdm import tqdm
 
@@ -34,7 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # the probe beside thi
 from probe import FUSIONS  # the probe's fusions: the paper's decoders built from their conf files, as it trains them
 
 from beacon.geometry import BEVGrid
-from beacon.models.kinds import FusionOutput
+from beacon.models.kinds import FusionOutput, HeadOutput
+from beacon.models.loss.region_bce import RegionBCELoss
 
 GRID = BEVGrid(6.4, 0.2)  # the probe's grid: 64 cells of 0.2 m a side
 
@@ -82,12 +82,10 @@ def draw(
             box = torch.zeros(size, size, dtype=torch.bool)
             box[i : i + h, j : j + w] = True
             placed.append(box)
-        if colours:
-            named[n], hue[n] = kinds[pick], hues[pick]
-            cells = placed[pick]
-        else:
-            named[n] = kinds[int(torch.randint(objects, (1,), generator=generator))]
-            cells = features[n, named[n]] > 0
+        if not colours:
+            pick = int(torch.randint(objects, (1,), generator=generator))
+        named[n], hue[n] = kinds[pick], (hues[pick] if colours else 0)
+        cells = placed[pick]
         if relation == "forward":
             region[n] = torch.roll(cells, shifts=offset, dims=0)  # rows are x here: +offset cells forward
             region[n, :offset] = False
@@ -191,6 +189,7 @@ def main() -> None:
     model = Binder(args.fusion, args.categories, args.colours, **options)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
+    region_loss = RegionBCELoss(pos_weight=10.0)  # the probe's
     generator = torch.Generator().manual_seed(args.seed)
     scored_at = {max(1, round(args.steps * k / 3)) for k in (1, 2, 3)}
     history, start = [{"step": 0, **score(model, held_out)}], time.time()
@@ -199,7 +198,7 @@ def main() -> None:
             args.batch, args.categories, args.objects, args.offset, generator, args.relation, args.colours
         )
         logits = model(features, named, hue)
-        loss = F.binary_cross_entropy_with_logits(logits, region.float(), pos_weight=torch.tensor(10.0))
+        loss = region_loss(HeadOutput("heatmap", logits=logits), {"region_mask": region})
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()

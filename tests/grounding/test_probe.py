@@ -185,18 +185,16 @@ def test_a_short_probe_run_writes_its_scores_and_its_saved_weights_score_the_sam
 
 def test_referent_supervision_needs_the_fusion_that_locates_referents(tiny_dataset) -> None:
     base = [sys.executable, str(PROBE), "--root", str(tiny_dataset), "--fusion", "xattn"]
-    refusals = {
-        "--referent-weight": "needs a fusion that locates the named objects",
-        "--match-scale": "needs --fusion referent",
-        "--fused-referent": "needs --fusion convfuser",
-        "--nav-start-size": "needs --fusion convfuser or convfuser_second",
-        "--normalize-bev": "needs --fusion convfuser or convfuser_second",
-        "--coordinates": "needs --fusion convfuser",
+    refusals = {  # the flag and its value, if it takes one: the message
+        ("--referent-weight", "1"): "needs a fusion that locates the named objects",
+        ("--match-scale", "1"): "needs --fusion referent",
+        ("--fused-referent",): "needs --fusion convfuser",
+        ("--nav-start-size", "1"): "needs --fusion convfuser or convfuser_second",
+        ("--normalize-bev",): "needs --fusion convfuser or convfuser_second",
+        ("--coordinates",): "needs --fusion convfuser",
     }
     for flag, message in refusals.items():
-        failed = processes.run(
-            [*base, flag, *(["1"] if flag not in ("--fused-referent", "--normalize-bev", "--coordinates") else [])]
-        )
+        failed = processes.run([*base, *flag])
         assert failed.returncode == 2 and message in failed.stderr, flag
     failed = processes.run([*base[:-1], "convfuser", "--referent-weight", "1"])  # the paper's decoder alone: no
     assert failed.returncode == 2 and "convfuser --fused-referent" in failed.stderr
