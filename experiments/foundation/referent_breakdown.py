@@ -47,10 +47,11 @@ def named_category(instruction: str) -> int:
     return CATEGORY_NAMES.index(name) + 1
 
 
-def seen_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> np.ndarray:
-    """(len(rows),) per sample the number of pixels of its first named object's category, with valid depth, within
-    ``radius_m`` of that object's centre (agent x, y)."""
-    counts = []
+def category_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(len(rows),) twice: per sample the number of pixels, with valid depth, of its first named object's category
+    within ``radius_m`` of that object's centre (agent x, y) — the object seen — and farther than that (another piece
+    of the same category in view)."""
+    near_counts, far_counts = [], []
     for start in range(0, len(rows), 32):
         chunk = rows[start : start + 32]
         items = [dataset[k] for k in chunk]
@@ -63,8 +64,9 @@ def seen_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> np
         centres = torch.tensor([referred[k][0] for k in chunk], dtype=points.dtype)  # (B, 2)
         near = torch.linalg.vector_norm(points[..., :2] - centres[:, None, None, None], dim=-1) <= radius_m
         shows = (category == named[:, None, None, None]) & (depth > 0)
-        counts += (near & shows).flatten(1).sum(1).tolist()
-    return np.asarray(counts)
+        near_counts += (near & shows).flatten(1).sum(1).tolist()
+        far_counts += (~near & shows).flatten(1).sum(1).tolist()
+    return np.asarray(near_counts), np.asarray(far_counts)
 
 
 def summary(mask: np.ndarray, located: np.ndarray, hits: dict[str, np.ndarray]) -> dict[str, float]:
@@ -94,7 +96,7 @@ def main() -> None:
     rows, within = located_hits(result["located"], referred, 1.0)  # the samples that name an object: landmark
     located = within.numpy()
     hits = per_sample(result["pred"][rows], result["target"][rows], result["traversable"][rows], module.grid)
-    seen = seen_pixels(dataset, rows, referred, args.radius)
+    seen, _ = category_pixels(dataset, rows, referred, args.radius)
     everything = np.ones(len(rows), dtype=bool)
     report: dict[str, object] = {
         "checkpoint": str(args.checkpoint),

@@ -10,7 +10,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from referent_breakdown import named_category, seen_pixels, summary
+from referent_breakdown import category_pixels, named_category, summary
 
 from beacon.data.construction import CATEGORY_NAMES
 
@@ -42,7 +42,7 @@ def _item(instruction: str, category: np.ndarray, depth: np.ndarray) -> dict:
     }
 
 
-def test_seen_pixels_count_the_named_category_with_depth_near_the_object():
+def test_category_pixels_count_the_named_category_with_depth_near_the_object_and_beyond():
     category = np.zeros((4, 4), dtype=np.uint8)
     category[:, :2] = _number("chair")
     category[:, 2:] = _number("table")
@@ -51,10 +51,12 @@ def test_seen_pixels_count_the_named_category_with_depth_near_the_object():
     dataset = [_item("stand behind the brown chair", category, depth), _item("go past the table", category, depth)]
     near = [[[2.0, 0.0]], [[2.0, 0.0]]]
     # every pixel lies at 2 m ahead, within 2 m of the agent's side: a 3 m radius reaches them all
-    assert seen_pixels(dataset, [0, 1], near, 3.0).tolist() == [7, 8]
+    seen, beyond = category_pixels(dataset, [0, 1], near, 3.0)
+    assert seen.tolist() == [7, 8] and beyond.tolist() == [0, 0]
     far = [[[-5.0, 0.0]], [[-5.0, 0.0]]]
-    assert seen_pixels(dataset, [0, 1], far, 3.0).tolist() == [0, 0]
-    assert seen_pixels(dataset, [1], near, 3.0).tolist() == [8]  # rows index the dataset
+    seen, beyond = category_pixels(dataset, [0, 1], far, 3.0)
+    assert seen.tolist() == [0, 0] and beyond.tolist() == [7, 8]  # the same pixels, now another piece's
+    assert category_pixels(dataset, [1], near, 3.0)[0].tolist() == [8]  # rows index the dataset
 
 
 def test_summary_matches_a_count_by_hand():

@@ -7,7 +7,7 @@ import numpy as np
 import torch
 
 from beacon.geometry import BEVGrid
-from beacon.metrics.chance import chance_levels, random_object, random_traversable
+from beacon.metrics.chance import chance_levels, random_object, random_object_per_sample, random_traversable
 from beacon.metrics.navigation import per_sample, summarise
 
 GRID = BEVGrid(1.6, 0.2)  # G = 8
@@ -52,6 +52,26 @@ def test_random_object_weighs_every_sample_equally() -> None:
         assert np.isclose(level[key], np.mean([e[key] for e in expected])), key
     # The first sample's true target is one of its two choices: at least half its guesses hit.
     assert expected[0]["euc_acc@0.5"] >= 50.0
+
+
+def test_random_object_per_sample_is_each_samples_share_of_hitting_alternatives() -> None:
+    result = _result()
+    rows, expected = random_object_per_sample(result, GRID)
+    assert rows == [0, 2]
+    for position, k in enumerate(rows):
+        for key in ("geo_acc@1.0", "euc_acc@0.5", "sir"):
+            hits = [
+                bool(
+                    per_sample(torch.tensor([p]), result["target"][k : k + 1], result["traversable"][k : k + 1], GRID)[
+                        key
+                    ][0]
+                )
+                for p in result["alternatives"][k]
+            ]
+            assert np.isclose(expected[key][position], sum(hits) / len(hits)), (k, key)
+    # The first sample's true target is one of its two choices, so at least half of them land on it.
+    assert expected["euc_acc@0.5"][0] >= 0.5
+    assert random_object_per_sample({**result, "alternatives": [None, None, None]}, GRID) == ([], {})
 
 
 def test_chance_levels_without_alternatives_leave_random_object_out() -> None:

@@ -46,18 +46,31 @@ def random_traversable_point(traversable: np.ndarray, grid: BEVGrid, rng: np.ran
     return grid.cell_to_xy(torch.as_tensor(cell)).double().numpy()
 
 
-def random_object(result: dict[str, Any], grid: BEVGrid) -> dict[str, float] | None:
-    """Expected metrics of guessing one of each landmark sample's ``alternatives`` at random (None without any)."""
+def random_object_per_sample(result: dict[str, Any], grid: BEVGrid) -> tuple[list[int], dict[str, np.ndarray]]:
+    """The landmark samples with ``alternatives`` (their indices) and, for each, the expected hit of guessing one of
+    its alternatives at random: per metric key, the share (0–1, float arrays of len(rows)) of its alternatives that
+    hit."""
     rows = [k for k, a in enumerate(result.get("alternatives") or []) if a]
     if not rows:
-        return None
+        return rows, {}
     owner = np.concatenate([[k] * len(result["alternatives"][k]) for k in rows])
     points = torch.tensor([p for k in rows for p in result["alternatives"][k]], dtype=torch.float64)
     index = torch.from_numpy(owner)
     hits = per_sample(points, result["target"][index], result["traversable"][index], grid)
-    # The mean over each sample's alternatives, then over samples: every sample weighs the same.
-    weights = 1.0 / np.bincount(owner)[owner]
-    block = {k: float(100.0 * np.sum(v * weights) / len(rows)) for k, v in hits.items()}
+    position = np.searchsorted(rows, owner)  # each alternative's row among ``rows`` (rows ascend)
+    counts = np.bincount(position, minlength=len(rows))
+    return rows, {
+        k: np.bincount(position, weights=v.astype(np.float64), minlength=len(rows)) / counts for k, v in hits.items()
+    }
+
+
+def random_object(result: dict[str, Any], grid: BEVGrid) -> dict[str, float] | None:
+    """Expected metrics of guessing one of each landmark sample's ``alternatives`` at random (None without any):
+    the mean over each sample's alternatives, then over samples, so that every sample weighs the same."""
+    rows, expected = random_object_per_sample(result, grid)
+    if not rows:
+        return None
+    block = {k: float(100.0 * v.mean()) for k, v in expected.items()}
     return {**block, **_means(block), "count": len(rows)}
 
 

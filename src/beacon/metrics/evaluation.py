@@ -64,7 +64,7 @@ _TENSORS = (
     "corrupted_pred",
     "located",
 )
-_LISTS = ("sample_id", "family", "relation", "occlusion_cause", "alternatives", "referred_xy")
+_LISTS = ("sample_id", "instruction", "family", "relation", "occlusion_cause", "alternatives", "referred_xy")
 
 
 @torch.no_grad()
