@@ -14,7 +14,9 @@ picked at random — a model that reads the relation but not which object is mea
 - **seen**: how many of the views' pixels show the named object (its category within ``--radius`` of its centre,
   experiments/foundation/referent_breakdown.py): its size on the images and its occlusion together;
 - **distance** from the agent to the named object's centre;
-- **relation**.
+- **relation**;
+- **region**: how much of the oracle 1 m geodesic disc about the target the supervised region covers (the
+  traversability estimate's share, docs/data.md) — how well Stage 2 was shown such targets.
 
 For "between" the first named object is the one binned. Writes a JSON and a picture of the bars::
 
@@ -36,7 +38,7 @@ import torch
 from beacon.lit.checkpoint import stage2_and_split
 from beacon.metrics.chance import random_object_per_sample
 from beacon.metrics.evaluation import predict
-from beacon.metrics.navigation import THRESHOLDS, per_sample
+from beacon.metrics.navigation import THRESHOLDS, per_sample, target_fields
 from beacon.sim.procedural.catalogue import COLOURS, first_named_category
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the breakdown beside this script
@@ -44,6 +46,8 @@ from referent_breakdown import DISTANCE_BINS_M, SEEN_BINS, category_pixels
 
 #: Bins of the number of alternatives (lower edges).
 CHOICE_BINS = (1, 4, 7)
+#: Bins of the supervised region's share of the oracle 1 m geodesic disc (lower edges).
+COVERAGE_BINS = (0.0, 0.15, 0.5, 0.8)
 
 
 def names_colour(instruction: str) -> bool:
@@ -53,6 +57,15 @@ def names_colour(instruction: str) -> bool:
         raise ValueError(f"no catalogue category in {instruction!r}")
     before = instruction[: re.search(rf"\b{category}\b", instruction).start()].split()
     return bool(before) and before[-1] in COLOURS
+
+
+def region_coverage(sample: dict, grid) -> float:
+    """The share (0–1) of the traversable cells within 1 m geodesic of a sample's target (its oracle map) that its
+    supervised ``region_mask`` covers."""
+    maps = np.asarray(sample["traversable"], dtype=bool)[None]
+    field = target_fields(torch.as_tensor(sample["target_xy"], dtype=torch.float64)[None], maps, grid)[0]
+    disc = (field <= 1.0 + 1e-6) & maps[0]
+    return float((np.asarray(sample["region_mask"], dtype=bool) & disc).sum() / max(int(disc.sum()), 1))
 
 
 def geo_mean(hits: dict[str, np.ndarray]) -> np.ndarray:
@@ -100,6 +113,7 @@ def ladder(result: dict, dataset, grid, radius_m: float) -> dict[str, dict[str, 
     choices = np.array([len(result["alternatives"][k]) for k in rows])
     colour = np.array([names_colour(result["instruction"][k]) for k in rows])
     relations = np.array([result["relation"][k] for k in rows])
+    coverage = np.array([region_coverage(dataset[k], grid) for k in rows])
     axes = {
         "all": [("landmark", np.ones(len(rows), dtype=bool))],
         "choices": binned(choices, CHOICE_BINS),
@@ -108,6 +122,7 @@ def ladder(result: dict, dataset, grid, radius_m: float) -> dict[str, dict[str, 
         "seen": binned(near, SEEN_BINS, " px"),
         "distance": binned(distance, DISTANCE_BINS_M[:-1], " m"),
         "relation": [(r, relations == r) for r in sorted(set(relations))],
+        "region": binned(coverage, COVERAGE_BINS),
     }
     return {axis: {label: rung(mask, model, chance) for label, mask in bins} for axis, bins in axes.items()}
 
@@ -120,8 +135,8 @@ def draw(report: dict, path: Path, title: str) -> None:
     import matplotlib.pyplot as plt
 
     axes = [a for a in report if a != "all"]
-    columns = 3
-    figure, grid = plt.subplots(-(-len(axes) // columns), columns, figsize=(11, 7), sharey=True, squeeze=False)
+    columns = 4
+    figure, grid = plt.subplots(-(-len(axes) // columns), columns, figsize=(14, 7), sharey=True, squeeze=False)
     panels = grid.ravel()
     for panel in panels[len(axes) :]:
         panel.axis("off")

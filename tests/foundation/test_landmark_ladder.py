@@ -11,13 +11,13 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from landmark_ladder import CHOICE_BINS, binned, draw, ladder, names_colour, rung
+from landmark_ladder import CHOICE_BINS, binned, draw, ladder, names_colour, region_coverage, rung
 
 from beacon.data.construction import CATEGORY_NAMES
 from beacon.geometry import BEVGrid
 from beacon.metrics.navigation import THRESHOLDS, per_sample
 
-GRID = BEVGrid(1.6, 0.2)  # G = 8, cells of 0.2 m
+GRID = BEVGrid(1.6, 0.2)  # G = 16, cells of 0.2 m
 
 
 def test_the_phrase_names_a_colour_only_when_the_word_before_the_first_category_is_one():
@@ -50,13 +50,31 @@ def test_a_rung_is_the_bins_means_in_percent():
     assert rung(np.zeros(3, dtype=bool), np.zeros(3), np.zeros(3)) == {"count": 0}
 
 
-def _item(instruction: str, chair_columns: int) -> dict:
-    """One view along the agent's +x axis, every pixel 2 m ahead; the first ``chair_columns`` columns show a chair."""
+def test_region_coverage_is_the_supervised_share_of_the_geodesic_disc():
+    corridor = np.zeros((GRID.size, GRID.size), dtype=bool)
+    corridor[4] = True  # one row of cells: the 1 m disc about cell (4, 4) is its cells 0–9 (within 5 cells)
+    region = np.zeros_like(corridor)
+    region[4, :5] = True
+    region[2, 2] = True  # off the map: not part of the disc
+    sample = {"traversable": corridor, "target_xy": GRID.cell_to_xy(torch.tensor([4, 4])), "region_mask": region}
+    assert region_coverage(sample, GRID) == 0.5
+    assert region_coverage({**sample, "region_mask": corridor}, GRID) == 1.0
+    assert region_coverage({**sample, "region_mask": np.zeros_like(corridor)}, GRID) == 0.0
+
+
+def _item(instruction: str, chair_columns: int, target: torch.Tensor, region: bool) -> dict:
+    """One view along the agent's +x axis, every pixel 2 m ahead; the first ``chair_columns`` columns show a chair;
+    an open map, the supervised region all of it (``region``) or its target's cell alone."""
     category = np.zeros((4, 4), dtype=np.uint8)
     category[:, :chair_columns] = CATEGORY_NAMES.index("chair") + 1
     cam_to_agent = np.array([[0.0, 0.0, 1.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 1.0], [0, 0, 0, 1.0]])
+    mask = np.full((GRID.size, GRID.size), region)
+    mask[tuple(GRID.xy_to_cell(target).tolist())] = True
     return {
         "instruction": instruction,
+        "traversable": np.ones((GRID.size, GRID.size), dtype=bool),
+        "target_xy": target.numpy(),
+        "region_mask": mask,
         "depth": np.full((1, 4, 4), 2.0, dtype=np.float32),
         "intrinsics": np.array([[[2.0, 0.0, 2.0], [0.0, 2.0, 2.0], [0.0, 0.0, 1.0]]], dtype=np.float32),
         "cam_to_agent": cam_to_agent[None].astype(np.float32),
@@ -66,8 +84,13 @@ def _item(instruction: str, chair_columns: int) -> dict:
 
 def test_a_ladder_by_hand_puts_the_model_beside_the_chance_of_the_same_samples(tmp_path: Path):
     instructions = ["go behind the black chair", "stand behind the chair", "turn left", "go past the red chair"]
-    dataset = [_item(text, columns) for text, columns in zip(instructions, (2, 4, 0, 1), strict=True)]
     target = torch.tensor([[0.5, 0.5], [0.5, -0.5], [0.0, 0.5], [-0.5, -0.5]])
+    dataset = [
+        _item(text, columns, xy, region)
+        for text, columns, xy, region in zip(
+            instructions, (2, 4, 0, 1), target, (True, False, True, False), strict=True
+        )
+    ]
     result = {
         "instruction": instructions,
         "family": ["landmark", "landmark", "ego", "landmark"],
@@ -105,6 +128,8 @@ def test_a_ladder_by_hand_puts_the_model_beside_the_chance_of_the_same_samples(t
     # sample 3's chair lies 7 m from its named object: seen 0, a twin in view; samples 0 and 1 see theirs
     assert report["twin in view"]["one or more"]["count"] == 1 and report["seen"]["0 px"]["count"] == 1
     assert report["relation"]["past"] == {"count": 1, "model": 100.0, "chance": 100.0, "difference": 0.0}
+    # sample 0 is supervised on its whole disc, samples 1 and 3 on their target's cell alone
+    assert report["region"]["≥ 0.8"]["count"] == 1 and report["region"]["0–0.15"]["count"] == 2
     picture = tmp_path / "ladder.png"
     draw(report, picture, "by hand")
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
