@@ -3,7 +3,9 @@
 Every val landmark sample is binned along six axes of what makes a reference easy or hard; in each bin the
 checkpoint's GeoAcc (the mean over the three thresholds, docs/metrics.md) stands beside the random-object chance of
 the same samples (:func:`beacon.metrics.chance.random_object_per_sample`: one of the instruction's ``alternatives``
-picked at random — a model that reads the relation but not which object is meant):
+picked at random — a model that reads the relation but not which object is meant) and, where the split has the
+corrupted-reference probe, the checkpoint's own GeoAcc when the reference names an absent object (``absent``: how
+much of the bin's figure the reference itself earns):
 
 - **choices**: how many alternatives the relation gives (the referable objects of the local area, or their pairs
   for "between"); with one, the chance is what placing the relation about the one object gives;
@@ -89,13 +91,19 @@ def binned(values: np.ndarray, edges: tuple, unit: str = "") -> list[tuple[str, 
     return out
 
 
-def rung(mask: np.ndarray, model: np.ndarray, chance: np.ndarray) -> dict[str, float]:
-    """A bin's count, the model's and the chance's GeoAcc mean (percent) and their difference."""
+def rung(mask: np.ndarray, model: np.ndarray, chance: np.ndarray, absent: np.ndarray | None = None) -> dict:
+    """A bin's count, the model's and the chance's GeoAcc mean (percent) and their difference; with ``absent`` (the
+    model's per-sample GeoAcc when the reference names an absent object, NaN where there is no such probe) also its
+    mean over the bin's probed samples (``absent``) and their count."""
     n = int(mask.sum())
     if n == 0:
         return {"count": 0}
     ours, level = 100.0 * float(model[mask].mean()), 100.0 * float(chance[mask].mean())
-    return {"count": n, "model": round(ours, 2), "chance": round(level, 2), "difference": round(ours - level, 2)}
+    out = {"count": n, "model": round(ours, 2), "chance": round(level, 2), "difference": round(ours - level, 2)}
+    probed = mask & np.isfinite(absent) if absent is not None else np.zeros_like(mask)
+    if probed.any():
+        out.update(absent=round(100.0 * float(absent[probed].mean()), 2), absent_count=int(probed.sum()))
+    return out
 
 
 def ladder(result: dict, dataset, grid, radius_m: float) -> dict[str, dict[str, dict[str, float]]]:
@@ -107,6 +115,15 @@ def ladder(result: dict, dataset, grid, radius_m: float) -> dict[str, dict[str, 
     rows = [with_alternatives[i] for i in picked]
     chance = geo_mean(expected)[picked]
     model = geo_mean(per_sample(result["pred"][rows], result["target"][rows], result["traversable"][rows], grid))
+    absent = np.full(len(rows), np.nan)
+    if "corrupted_pred" in result:
+        probed = [i for i, k in enumerate(rows) if torch.isfinite(result["corrupted_pred"][k]).all()]
+        index = [rows[i] for i in probed]
+        if probed:
+            hits = per_sample(
+                result["corrupted_pred"][index], result["target"][index], result["traversable"][index], grid
+            )
+            absent[probed] = geo_mean(hits)
     referred = result["referred_xy"]
     near, far = category_pixels(dataset, rows, referred, radius_m)
     distance = np.array([np.hypot(*referred[k][0]) for k in rows])
@@ -124,7 +141,7 @@ def ladder(result: dict, dataset, grid, radius_m: float) -> dict[str, dict[str, 
         "relation": [(r, relations == r) for r in sorted(set(relations))],
         "region": binned(coverage, COVERAGE_BINS),
     }
-    return {axis: {label: rung(mask, model, chance) for label, mask in bins} for axis, bins in axes.items()}
+    return {axis: {label: rung(mask, model, chance, absent) for label, mask in bins} for axis, bins in axes.items()}
 
 
 def draw(report: dict, path: Path, title: str) -> None:
@@ -143,8 +160,11 @@ def draw(report: dict, path: Path, title: str) -> None:
     for panel, axis in zip(panels, axes, strict=False):
         bins = {label: r for label, r in report[axis].items() if r["count"]}
         x = np.arange(len(bins))
-        panel.bar(x - 0.2, [r["model"] for r in bins.values()], 0.4, label="model", color="tab:blue")
-        panel.bar(x + 0.2, [r["chance"] for r in bins.values()], 0.4, label="random object", color="tab:gray")
+        panel.bar(x - 0.27, [r["model"] for r in bins.values()], 0.27, label="model", color="tab:blue")
+        panel.bar(
+            x, [r.get("absent", np.nan) for r in bins.values()], 0.27, label="absent reference", color="tab:orange"
+        )
+        panel.bar(x + 0.27, [r["chance"] for r in bins.values()], 0.27, label="random object", color="tab:gray")
         panel.set_xticks(x, [f"{label}\n(n={r['count']})" for label, r in bins.items()], fontsize=7, rotation=20)
         panel.set_title(axis, fontsize=9)
     for row in grid:

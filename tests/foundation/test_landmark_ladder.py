@@ -48,6 +48,9 @@ def test_a_rung_is_the_bins_means_in_percent():
         "difference": 50.0,
     }
     assert rung(np.zeros(3, dtype=bool), np.zeros(3), np.zeros(3)) == {"count": 0}
+    # the absent-reference figure over the bin's probed samples only
+    probed = rung(mask, np.array([1.0, 0.0, 0.5]), np.array([0.25, 1.0, 0.25]), np.array([0.5, 1.0, np.nan]))
+    assert probed["absent"] == 50.0 and probed["absent_count"] == 1
 
 
 def test_region_coverage_is_the_supervised_share_of_the_geodesic_disc():
@@ -106,6 +109,8 @@ def test_a_ladder_by_hand_puts_the_model_beside_the_chance_of_the_same_samples(t
             [[-0.5, -0.5]],
         ],
         "referred_xy": [[[2.0, 0.0]], [[2.0, 0.0]], None, [[-5.0, 0.0]]],
+        # asked about an absent object: sample 0 stays on its target, sample 1 has no probe, sample 3 moves away
+        "corrupted_pred": torch.tensor([[0.5, 0.5], [float("nan")] * 2, [float("nan")] * 2, [0.7, 0.7]]),
     }
     report = ladder(result, dataset, GRID, radius_m=3.0)
 
@@ -119,6 +124,10 @@ def test_a_ladder_by_hand_puts_the_model_beside_the_chance_of_the_same_samples(t
     assert model[0] == 1.0 and model[2] == 1.0 and chance[2] == 1.0  # on the target itself
     assert 0.0 < chance[0] < 1.0 and 0.0 < chance[1] < 1.0
     assert report["all"]["landmark"]["count"] == 3
+    absent = [geo([0.5, 0.5], 0), geo([0.7, 0.7], 3)]
+    assert absent[0] == 1.0 and absent[1] < 1.0
+    assert report["all"]["landmark"]["absent_count"] == 2
+    assert report["all"]["landmark"]["absent"] == pytest.approx(100 * np.mean(absent), abs=0.01)
     assert report["all"]["landmark"]["model"] == pytest.approx(100 * np.mean(model), abs=0.01)
     assert report["all"]["landmark"]["chance"] == pytest.approx(100 * np.mean(chance), abs=0.01)
     assert report["choices"]["1–3"]["count"] == 2 and report["choices"]["4–6"]["count"] == 1
@@ -127,7 +136,10 @@ def test_a_ladder_by_hand_puts_the_model_beside_the_chance_of_the_same_samples(t
     assert report["phrase"]["category alone"]["chance"] == pytest.approx(100 * chance[1], abs=0.01)
     # sample 3's chair lies 7 m from its named object: seen 0, a twin in view; samples 0 and 1 see theirs
     assert report["twin in view"]["one or more"]["count"] == 1 and report["seen"]["0 px"]["count"] == 1
-    assert report["relation"]["past"] == {"count": 1, "model": 100.0, "chance": 100.0, "difference": 0.0}
+    assert report["relation"]["past"] == {
+        **{"count": 1, "model": 100.0, "chance": 100.0, "difference": 0.0},
+        **{"absent": round(100 * absent[1], 2), "absent_count": 1},
+    }
     # sample 0 is supervised on its whole disc, samples 1 and 3 on their target's cell alone
     assert report["region"]["≥ 0.8"]["count"] == 1 and report["region"]["0–0.15"]["count"] == 2
     picture = tmp_path / "ladder.png"
