@@ -38,12 +38,16 @@ def test_an_option_a_command_does_not_take_is_refused(tmp_path) -> None:
 
 
 def test_an_option_a_component_does_not_take_is_refused_before_any_stage_trains(tmp_path) -> None:
-    # full_referent_rgb sets the tiny CNN's raw_colour; swapping in the timm image branch leaves it behind
+    # full_image_foundation sets the timm branch's weights; swapping in the tiny CNN leaves them behind
     run = tmp_path / "run"
     message = _fails(
-        "train", "experiment=full_referent_rgb", "model/image_branch=timm", f"hydra.run.dir={run}", "data.root=absent"
+        "train",
+        "experiment=full_image_foundation",
+        "model/image_branch=tiny_cnn",
+        f"hydra.run.dir={run}",
+        "data.root=absent",
     )
-    assert "model.image_branch: TimmImageBranch takes no option raw_colour" in message
+    assert "model.image_branch: TinyCNNImageBranch takes no option weights" in message
     assert not (run / "stage1").exists()
 
 

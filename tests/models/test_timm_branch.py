@@ -78,3 +78,24 @@ def test_frozen_encoder_runs_channels_last_with_the_saved_encoders_features(tmp_
         features = frozen.run_pretrained(frozen.encoder, images)
     scale = expected.abs().max().item()  # random weights: large activations, compared relative to their size
     torch.testing.assert_close(features, expected, rtol=1e-3, atol=1e-5 * scale)
+
+
+def test_raw_colour_lifts_each_cells_colour_after_the_projected_channels(tmp_path) -> None:
+    """Views of one colour: every cell the lifted points reach holds exactly that colour in the last three
+    channels, and the projection makes the first ``out_channels - 3``."""
+    from beacon.geometry import rig
+
+    _, path = _saved(tmp_path)
+    branch = _branch(path, out_channels=5, raw_colour=True)
+    assert branch.project.out_channels == 2
+    colour = torch.tensor([0.2, 0.4, 0.6])
+    rgb = colour.view(1, 1, 3, 1, 1).expand(1, 4, 3, 32, 32).contiguous()
+    intrinsics, cam_to_agent = rig(4, size=(32, 32))
+    with torch.no_grad():
+        out = branch.eval()(rgb, torch.full((1, 4, 32, 32), 1.0), intrinsics[None], cam_to_agent[None])
+    assert out.shape == (1, 5, 16, 16)
+    reached = out.abs().sum(1)[0] > 0
+    assert reached.sum() > 8
+    torch.testing.assert_close(out[0, 2:, reached], colour[:, None].expand(3, int(reached.sum())))
+    with pytest.raises(ValueError, match="leaves the projection none"):
+        _branch(path, out_channels=3, raw_colour=True)

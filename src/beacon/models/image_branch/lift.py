@@ -19,6 +19,16 @@ import torch.nn.functional as F
 
 from beacon.geometry import BEVGrid, bev_pool, unproject_depth
 
+#: Channels that an image branch's ``raw_colour`` appends (:func:`with_raw_colour`).
+RGB_CHANNELS = 3
+
+
+def with_raw_colour(features: torch.Tensor, views: torch.Tensor) -> torch.Tensor:
+    """features (N, C, h, w) of views (N, 3, H, W) -> (N, C + 3, h, w): each feature pixel's block's mean R, G, B
+    appended (the block H / h a side), so that the lifted F_BEV holds each cell's colour, not learnt (beyond the
+    paper; experiments/grounding/)."""
+    return torch.cat([features, F.avg_pool2d(views, views.shape[-1] // features.shape[-1])], dim=1)
+
 
 def lift_to_bev(
     features: torch.Tensor,

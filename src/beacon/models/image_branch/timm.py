@@ -20,7 +20,7 @@ from torch import nn
 
 from beacon import zoo
 from beacon.geometry import BEVGrid
-from beacon.models.image_branch.lift import lift_to_bev
+from beacon.models.image_branch.lift import RGB_CHANNELS, lift_to_bev, with_raw_colour
 from beacon.models.image_branch.pretrained import PretrainedImageBranch
 from beacon.registry import register
 
@@ -84,7 +84,9 @@ class TimmImageBranch(PretrainedImageBranch):
     rgb (B, V, 3, H, W) in [0, 1] with H, W multiples of the encoder's stride, depth (B, V, H, W), intrinsics
     (B, V, 3, 3), cam_to_agent (B, V, 4, 4) -> (B, out_channels, G, G). A frozen encoder gets no gradient, runs
     without autograd and stays in eval mode whatever ``train()`` says; the projection is trained. Without
-    ``weights`` the encoder is randomly initialised, with a warning.
+    ``weights`` the encoder is randomly initialised, with a warning. With ``raw_colour`` (beyond the paper) the last
+    three of the ``out_channels`` are not learnt: each encoder-stride block's mean R, G, B, lifted beside the
+    projection's ``out_channels - 3``, as the tiny CNN's ``raw_colour``.
     """
 
     PRETRAINED = "encoder"
@@ -103,10 +105,18 @@ class TimmImageBranch(PretrainedImageBranch):
         z_max: float = 2.0,
         scatter_backend: str = "torch",
         feature_cache_mb: float = 0.0,
+        raw_colour: bool = False,
     ) -> None:
         super().__init__()
         if not z_max > z_min:
             raise ValueError(f"need z_max > z_min, got {z_min}, {z_max}")
+        projected = out_channels - RGB_CHANNELS if raw_colour else out_channels
+        if projected < 1:
+            raise ValueError(
+                f"raw_colour takes {RGB_CHANNELS} of out_channels and leaves the projection none: "
+                f"out_channels={out_channels}"
+            )
+        self.raw_colour = raw_colour
         self.grid = BEVGrid(grid_extent_m, grid_cell_m)
         self.out_channels = out_channels
         self.z_range = (z_min, z_max)
@@ -122,7 +132,7 @@ class TimmImageBranch(PretrainedImageBranch):
         if freeze:  # it only runs forward, where channels-last convolutions are faster on CPU (docs/benchmarks.md)
             self.encoder.to(memory_format=torch.channels_last)
         self.cache_features(feature_cache_mb)
-        self.project = nn.Conv2d(encoder_channels, out_channels, 1)
+        self.project = nn.Conv2d(encoder_channels, projected, 1)
 
     def _encode(self, images: torch.Tensor) -> torch.Tensor:
         """images (N, 3, H, W) -> the encoder's features (N, encoder_channels, H / stride, W / stride), run
@@ -138,5 +148,8 @@ class TimmImageBranch(PretrainedImageBranch):
         stride = self.encoder.stride
         if height % stride or width % stride:
             raise ValueError(f"image size {height}×{width} must be a multiple of the encoder's stride {stride}")
-        features = self.project(self.run_pretrained(self._encode, rgb.flatten(0, 1)))
+        views = rgb.flatten(0, 1)
+        features = self.project(self.run_pretrained(self._encode, views))
+        if self.raw_colour:
+            features = with_raw_colour(features, views)
         return lift_to_bev(features, depth, intrinsics, cam_to_agent, self.grid, self.z_range, self.scatter_backend)

@@ -7,13 +7,11 @@ import torch.nn.functional as F
 from torch import nn
 
 from beacon.geometry import BEVGrid
-from beacon.models.image_branch.lift import lift_to_bev
+from beacon.models.image_branch.lift import RGB_CHANNELS, lift_to_bev, with_raw_colour
 from beacon.registry import register
 
 #: The CNN's own output stride (two stride-2 convolutions).
 CNN_STRIDE = 4
-#: Channels that ``raw_colour`` appends.
-RGB_CHANNELS = 3
 
 
 @register("image_branch", "tiny_cnn")
@@ -77,5 +75,5 @@ class TinyCNNImageBranch(nn.Module):
         if features.shape[-2:] != size:
             features = F.interpolate(features, size=size, mode="bilinear", align_corners=False)
         if self.raw_colour:
-            features = torch.cat([features, F.avg_pool2d(views, stride)], dim=1)
+            features = with_raw_colour(features, views)
         return lift_to_bev(features, depth, intrinsics, cam_to_agent, self.grid, self.z_range, self.scatter_backend)
