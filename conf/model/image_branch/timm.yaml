@@ -16,4 +16,5 @@ z_max: 2.0
 # A frozen encoder's features of recently seen views kept across steps (CPU only; forgotten when weights load): each
 # view is encoded once, not once per visit. The default train split's views take about 2.5 GB. 0 turns it off.
 feature_cache_mb: 3072
+raw_colour: false    # true: the last 3 of out_channels are each block's mean R, G, B, not learnt (beyond the paper)
 # scatter_backend: filled in by the model builder from model/scatter (one backend for the whole model).
