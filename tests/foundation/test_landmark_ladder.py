@@ -145,3 +145,22 @@ def test_a_ladder_by_hand_puts_the_model_beside_the_chance_of_the_same_samples(t
     picture = tmp_path / "ladder.png"
     draw(report, picture, "by hand")
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_region_coverage_by_family_summarises_each_familys_shares():
+    from region_coverage import by_family
+
+    corridor = np.zeros((GRID.size, GRID.size), dtype=bool)
+    corridor[4] = True  # the disc about cell (4, 4): the row's cells 0–9
+    target = GRID.cell_to_xy(torch.tensor([4, 4]))
+
+    def sample(family: str, covered: int) -> dict:
+        region = np.zeros_like(corridor)
+        region[4, :covered] = True
+        return {"family": family, "traversable": corridor, "target_xy": target, "region_mask": region}
+
+    report = by_family([sample("ego", 10), sample("ego", 5), sample("ego", 1), sample("landmark", 0)], GRID)
+    assert report["ego"]["count"] == 3 and report["ego"]["median"] == 0.5
+    assert report["ego"]["under_15"] == round(1 / 3, 3)  # 0.1 of the disc
+    assert report["ego"]["p10"] == round(float(np.percentile([1.0, 0.5, 0.1], 10)), 3)
+    assert report["landmark"] == {"count": 1, "median": 0.0, "p10": 0.0, "under_15": 1.0}
