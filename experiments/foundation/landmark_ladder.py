@@ -1,6 +1,6 @@
 """A difficulty ladder on the landmark samples: where a checkpoint beats, or falls below, the random object's chance.
 
-Every val landmark sample is binned along six axes of what makes a reference easy or hard; in each bin the
+Every val landmark sample is binned along seven axes of what makes a reference easy or hard; in each bin the
 checkpoint's GeoAcc (the mean over the three thresholds, docs/metrics.md) stands beside the random-object chance of
 the same samples (:func:`beacon.metrics.chance.random_object_per_sample`: one of the instruction's ``alternatives``
 picked at random — a model that reads the relation but not which object is meant) and, where the split has the
@@ -8,7 +8,7 @@ corrupted-reference probe, the checkpoint's own GeoAcc when the reference names 
 much of the bin's figure the reference itself earns):
 
 - **choices**: how many alternatives the relation gives (the referable objects of the local area, or their pairs
-  for "between"); with one, the chance is what placing the relation about the one object gives;
+  for "between"); with few, the chance is nearly what placing the relation about any of them gives;
 - **phrase**: whether the reference names a colour ("the black chair") or the category alone ("the chair", said
   only when the category is unique in the local area);
 - **twin in view**: whether the views show the named category anywhere farther than ``--radius`` from the named
@@ -184,7 +184,6 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="the JSON; the picture beside it as .png")
     args = parser.parse_args()
     module, dataset = stage2_and_split(args.checkpoint, args.data, "val")
-    torch.manual_seed(0)
     report = ladder(predict(module.model, dataset), dataset, module.grid, args.radius)
     for axis, bins in report.items():
         for label, r in bins.items():
