@@ -44,7 +44,7 @@ from beacon.metrics.navigation import THRESHOLDS, per_sample, target_fields
 from beacon.sim.procedural.catalogue import COLOURS, first_named_category
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the breakdown beside this script
-from referent_breakdown import DISTANCE_BINS_M, SEEN_BINS, category_pixels
+from referent_breakdown import CHUNK, DISTANCE_BINS_M, SEEN_BINS, item_category_pixels
 
 #: Bins of the number of alternatives (lower edges).
 CHOICE_BINS = (1, 4, 7)
@@ -125,12 +125,18 @@ def ladder(result: dict, dataset, grid, radius_m: float) -> dict[str, dict[str, 
             )
             absent[probed] = geo_mean(hits)
     referred = result["referred_xy"]
-    near, far = category_pixels(dataset, rows, referred, radius_m)
+    near, far, coverage = [], [], []
+    for start in range(0, len(rows), CHUNK):  # each sample loaded once for its pixels and its region
+        chunk = rows[start : start + CHUNK]
+        items = [dataset[k] for k in chunk]
+        seen, beyond = item_category_pixels(items, [referred[k][0] for k in chunk], radius_m)
+        near, far = near + seen, far + beyond
+        coverage += [region_coverage(item, grid) for item in items]
+    near, far, coverage = np.asarray(near), np.asarray(far), np.asarray(coverage)
     distance = np.array([np.hypot(*referred[k][0]) for k in rows])
     choices = np.array([len(result["alternatives"][k]) for k in rows])
     colour = np.array([names_colour(result["instruction"][k]) for k in rows])
     relations = np.array([result["relation"][k] for k in rows])
-    coverage = np.array([region_coverage(dataset[k], grid) for k in rows])
     axes = {
         "all": [("landmark", np.ones(len(rows), dtype=bool))],
         "choices": binned(choices, CHOICE_BINS),

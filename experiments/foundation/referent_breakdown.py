@@ -47,25 +47,34 @@ def named_category(instruction: str) -> int:
     return CATEGORY_NAMES.index(name) + 1
 
 
+#: Samples loaded and unprojected together.
+CHUNK = 32
+
+
+def item_category_pixels(items: list[dict], centres: list, radius_m: float) -> tuple[list[int], list[int]]:
+    """For loaded samples and their first named objects' centres (agent x, y): per sample the number of pixels, with
+    valid depth, of that object's category within ``radius_m`` of the centre — the object seen — and farther than
+    that (another piece of the same category in view)."""
+    depth, intrinsics, cam_to_agent = (
+        torch.from_numpy(np.stack([item[key] for item in items])) for key in ("depth", "intrinsics", "cam_to_agent")
+    )
+    points = unproject_depth(depth.float(), intrinsics, cam_to_agent)  # (B, V, H, W, 3)
+    category = torch.from_numpy(np.stack([item["category"] for item in items])).long()  # (B, V, H, W)
+    named = torch.tensor([named_category(item["instruction"]) for item in items])
+    centre = torch.tensor(centres, dtype=points.dtype)  # (B, 2)
+    near = torch.linalg.vector_norm(points[..., :2] - centre[:, None, None, None], dim=-1) <= radius_m
+    shows = (category == named[:, None, None, None]) & (depth > 0)
+    return (near & shows).flatten(1).sum(1).tolist(), (~near & shows).flatten(1).sum(1).tolist()
+
+
 def category_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """(len(rows),) twice: per sample the number of pixels, with valid depth, of its first named object's category
-    within ``radius_m`` of that object's centre (agent x, y) — the object seen — and farther than that (another piece
-    of the same category in view)."""
+    """(len(rows),) twice: :func:`item_category_pixels` of the samples ``rows`` of ``dataset``, ``CHUNK`` at a time."""
     near_counts, far_counts = [], []
-    for start in range(0, len(rows), 32):
-        chunk = rows[start : start + 32]
-        items = [dataset[k] for k in chunk]
-        depth, intrinsics, cam_to_agent = (
-            torch.from_numpy(np.stack([item[key] for item in items])) for key in ("depth", "intrinsics", "cam_to_agent")
-        )
-        points = unproject_depth(depth.float(), intrinsics, cam_to_agent)  # (B, V, H, W, 3)
-        category = torch.from_numpy(np.stack([item["category"] for item in items])).long()  # (B, V, H, W)
-        named = torch.tensor([named_category(item["instruction"]) for item in items])
-        centres = torch.tensor([referred[k][0] for k in chunk], dtype=points.dtype)  # (B, 2)
-        near = torch.linalg.vector_norm(points[..., :2] - centres[:, None, None, None], dim=-1) <= radius_m
-        shows = (category == named[:, None, None, None]) & (depth > 0)
-        near_counts += (near & shows).flatten(1).sum(1).tolist()
-        far_counts += (~near & shows).flatten(1).sum(1).tolist()
+    for start in range(0, len(rows), CHUNK):
+        chunk = rows[start : start + CHUNK]
+        near, far = item_category_pixels([dataset[k] for k in chunk], [referred[k][0] for k in chunk], radius_m)
+        near_counts += near
+        far_counts += far
     return np.asarray(near_counts), np.asarray(far_counts)
 
 

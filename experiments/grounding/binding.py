@@ -71,9 +71,9 @@ def draw(
         else:
             kinds = torch.randperm(categories, generator=generator)[:objects]
         placed = []
+        room = offset if relation == "forward" else 0  # rows left free for the forward move
         for b, k in enumerate(kinds.tolist()):
             h, w = torch.randint(3, 7, (2,), generator=generator).tolist()
-            room = offset if relation == "forward" else 0
             i = int(torch.randint(0, size - h - room + 1, (1,), generator=generator))
             j = int(torch.randint(0, size - w + 1, (1,), generator=generator))
             features[n, k, i : i + h, j : j + w] = 1.0
