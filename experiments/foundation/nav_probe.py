@@ -35,14 +35,14 @@ from beacon.sim.procedural.instructions import EGO_DISTANCES_M, EGO_TURNS
 THRESHOLDS_M = (0.5, 1.0, 1.5)
 
 
-def ego_samples(dataset, limit: int | None) -> list[dict]:
-    """The dataset's first ``limit`` ego samples (all without a limit), each read once."""
+def family_samples(dataset, family: str, limit: int | None) -> list[dict]:
+    """The dataset's first ``limit`` samples of one instruction family (all without a limit), each read once."""
     samples = []
     for index in range(len(dataset)):
         if limit and len(samples) == limit:
             break
         sample = dataset[index]
-        if sample["family"] == "ego":
+        if sample["family"] == family:
             samples.append(sample)
     return samples
 
@@ -88,9 +88,9 @@ def guess_within(model, batches: list[dict]) -> dict[str, float] | None:
     return {f"{t:g}": 100.0 * (gap <= t).float().mean().item() for t in THRESHOLDS_M}
 
 
-def linear_probe(train_x, train_y, test_x, test_y, classes: int, steps: int = 500) -> dict[str, float]:
-    """Accuracy (%) on the test set of a logistic regression fitted on standardised train features: of the 16
-    targets, and of their relation and distance parts."""
+def fit_predict(train_x, train_y, test_x, classes: int, steps: int = 500) -> torch.Tensor:
+    """(N_test,) the classes a logistic regression (L2 1e-3, L-BFGS) fitted on standardised train features
+    (N_train, D) with labels (N_train,) predicts for the test features (N_test, D)."""
     mean, std = train_x.mean(0), train_x.std(0) + 1e-6
     train_x, test_x = (train_x - mean) / std, (test_x - mean) / std
     layer = torch.nn.Linear(train_x.shape[1], classes)
@@ -104,7 +104,13 @@ def linear_probe(train_x, train_y, test_x, test_y, classes: int, steps: int = 50
 
     optimiser.step(closure)
     with torch.no_grad():
-        predicted = layer(test_x).argmax(1)
+        return layer(test_x).argmax(1)
+
+
+def linear_probe(train_x, train_y, test_x, test_y, classes: int, steps: int = 500) -> dict[str, float]:
+    """Accuracy (%) on the test set of a logistic regression fitted on standardised train features: of the 16
+    targets, and of their relation and distance parts."""
+    predicted = fit_predict(train_x, train_y, test_x, classes, steps)
 
     def share(hit: torch.Tensor) -> float:
         return 100.0 * hit.float().mean().item()
@@ -125,8 +131,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     torch.manual_seed(0)
-    train = ego_samples(open_split(args.data, "train"), args.train_limit)
-    val = ego_samples(open_split(args.data, "val"), None)
+    train = family_samples(open_split(args.data, "train"), "ego", args.train_limit)
+    val = family_samples(open_split(args.data, "val"), "ego", None)
     train_labels = torch.tensor([label_of(sample)[0] for sample in train])
     val_info = [(label_of(sample), sample["target_xy"]) for sample in val]
     val_labels = torch.tensor([label for (label, _, _), _ in val_info])

@@ -15,6 +15,7 @@ box without reading the words gives ``hit`` about 100 / objects). Usage::
     python experiments/grounding/binding.py --fusion convfuser --offset 5 ...  # the target 1 m beyond the box
     python experiments/grounding/binding.py --fusion convfuser --offset 5 --relation behind ...  # away from the agent
     python experiments/grounding/binding.py --fusion convfuser --colours 6 ...  # colour and category: a twin to tell
+    python experiments/grounding/binding.py --fusion convfuser --colours 6 --text encoder ...  # read by a transformer
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from torch import nn
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the probe beside this script
-from probe import FUSIONS  # the probe's fusions: the paper's decoders built from their conf files, as it trains them
+from probe import FUSIONS, TextEncoder  # the probe's fusions (the paper's decoders from their conf files) and reader
 
 from beacon.geometry import BEVGrid
 from beacon.models.kinds import FusionOutput, HeadOutput
@@ -103,39 +104,91 @@ def draw(
     return features, named, hue, region, features[:, :categories].sum(1) > 0
 
 
+#: The phrase's fixed words ("go to the"), then the [NAV] token; the colour and category words follow them in the
+#: text encoder's vocabulary.
+LEAD_WORDS = 3
+NAV_WORD = LEAD_WORDS
+
+
+def phrase_ids(named: torch.Tensor, hue: torch.Tensor, colours: int) -> torch.Tensor:
+    """named (B,), hue (B,) -> ids (B, T): "go to the [<colour>] <category> [NAV]", one token per word; colour words
+    are ids NAV_WORD + 1 .. NAV_WORD + C, category words the ids after them."""
+    first_category = NAV_WORD + 1 + colours
+    words = [torch.arange(LEAD_WORDS).expand(len(named), LEAD_WORDS)]
+    words += [NAV_WORD + 1 + hue[:, None]] if colours else []
+    words += [first_category + named[:, None], torch.full((len(named), 1), NAV_WORD)]
+    return torch.cat(words, 1)
+
+
 class Binder(nn.Module):
-    """features (B, K + C, G, G), named (B,), hue (B,) -> logits (B, G, G): a 3 × 3 conv stem, learnt word
-    embeddings (the category's, plus the colour's when there are colours: a two-word phrase) and the fusion under
-    test."""
+    """features (B, K + C, G, G), named (B,), hue (B,) -> logits (B, G, G): a 3 × 3 conv stem, the words and the
+    fusion under test. ``text`` "lookup": F_NAV is the category's learnt embedding (plus the colour's when there are
+    colours); "encoder": the phrase of :func:`phrase_ids` read by the probe's transformer, F_NAV its [NAV] state and
+    its token states the fusion's ``hidden`` (as the probe and the benchmark give them)."""
 
     def __init__(
-        self, fusion: str, categories: int, colours: int = 0, width: int = 128, bev_channels: int = 32, **options
+        self,
+        fusion: str,
+        categories: int,
+        colours: int = 0,
+        width: int = 128,
+        bev_channels: int = 32,
+        text: str = "lookup",
+        **options,
     ) -> None:
         super().__init__()
+        self.colours = colours
         self.stem = nn.Conv2d(categories + colours, bev_channels, 3, padding=1)
-        self.words = nn.Embedding(categories, width)
-        self.colour_words = nn.Embedding(colours, width) if colours else None
+        if text == "encoder":
+            self.reader = TextEncoder(NAV_WORD + 1 + colours + categories, width)
+        else:
+            self.words = nn.Embedding(categories, width)
+            self.colour_words = nn.Embedding(colours, width) if colours else None
+        self.text = text
         self.fusion = FUSIONS[fusion](bev_channels, width, GRID.size, GRID.extent_m, GRID.cell_m, **options)
 
-    def forward(self, features: torch.Tensor, named: torch.Tensor, hue: torch.Tensor) -> torch.Tensor:
+    def words_of(self, named: torch.Tensor, hue: torch.Tensor):
+        """named (B,), hue (B,) -> nav (B, D), hidden (B, T, D), mask (B, T) bool: what the fusion reads."""
+        if self.text == "encoder":
+            ids = phrase_ids(named, hue, self.colours)
+            mask = torch.ones_like(ids, dtype=torch.bool)
+            return self.reader(ids, mask, torch.full((len(ids),), ids.shape[1] - 1))
         nav = self.words(named)
         if self.colour_words is not None:
             nav = nav + self.colour_words(hue)
-        hidden, mask = nav[:, None], torch.ones(len(named), 1, dtype=torch.bool)
-        out = self.fusion(self.stem(features), nav, hidden, mask)
+        return nav, nav[:, None], torch.ones(len(named), 1, dtype=torch.bool)
+
+    def forward(self, features: torch.Tensor, named: torch.Tensor, hue: torch.Tensor) -> torch.Tensor:
+        out = self.fusion(self.stem(features), *self.words_of(named, hue))
         return out.logits if isinstance(out, FusionOutput) else out
 
+    @torch.no_grad()
+    def nav_spread(self, categories: int) -> float:
+        """The share of F_NAV's energy that differs between phrases: over every (category, colour) phrase, the mean
+        squared distance of F_NAV from its mean over the phrases divided by its mean squared norm (0: F_NAV says
+        nothing of the words; 1: no part common to all phrases). Call in eval mode."""
+        hues = max(self.colours, 1)
+        named = torch.arange(categories).repeat_interleave(hues)
+        hue = torch.arange(hues).repeat(categories) if self.colours else torch.zeros_like(named)
+        nav = self.words_of(named, hue)[0]
+        return ((nav - nav.mean(0)).square().sum(1).mean() / nav.square().sum(1).mean()).item()
 
-def score(model: Binder, held_out: tuple) -> dict:
+
+def score(model: Binder, held_out: tuple, categories: int) -> dict:
     features, named, hue, region, boxes = held_out
     model.eval()
     with torch.no_grad():
         chunks = [model(features[s : s + 128], named[s : s + 128], hue[s : s + 128]) for s in range(0, len(named), 128)]
+        spread = model.nav_spread(categories)
     model.train()
     pick = torch.cat(chunks).flatten(1).argmax(1)
     hit = region.flatten(1).gather(1, pick[:, None])[:, 0]
     other = boxes.flatten(1).gather(1, pick[:, None])[:, 0] & ~hit
-    return {"hit": 100.0 * hit.float().mean().item(), "other_box": 100.0 * other.float().mean().item()}
+    return {
+        "hit": 100.0 * hit.float().mean().item(),
+        "other_box": 100.0 * other.float().mean().item(),
+        "nav_spread": round(spread, 5),
+    }
 
 
 def main() -> None:
@@ -158,6 +211,12 @@ def main() -> None:
         type=int,
         default=0,
         help="give every box one of this many colours, with a same-category twin of the named box in another",
+    )
+    parser.add_argument(
+        "--text",
+        choices=("lookup", "encoder"),
+        default="lookup",
+        help="F_NAV a learnt embedding of the named words, or a transformer's [NAV] state on the phrase",
     )
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--batch", type=int, default=16)
@@ -186,13 +245,13 @@ def main() -> None:
         args.colours,
     )
     options = {"coordinates": True} if args.coordinates else {}
-    model = Binder(args.fusion, args.categories, args.colours, **options)
+    model = Binder(args.fusion, args.categories, args.colours, text=args.text, **options)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
     region_loss = RegionBCELoss(pos_weight=10.0)  # the probe's
     generator = torch.Generator().manual_seed(args.seed)
     scored_at = {max(1, round(args.steps * k / 3)) for k in (1, 2, 3)}
-    history, start = [{"step": 0, **score(model, held_out)}], time.time()
+    history, start = [{"step": 0, **score(model, held_out, args.categories)}], time.time()
     for step in tqdm(range(1, args.steps + 1), desc="binding"):
         features, named, hue, region, _ = draw(
             args.batch, args.categories, args.objects, args.offset, generator, args.relation, args.colours
@@ -204,7 +263,7 @@ def main() -> None:
         optimiser.step()
         schedule.step()
         if step in scored_at:
-            history.append({"step": step, "loss": round(loss.item(), 4), **score(model, held_out)})
+            history.append({"step": step, "loss": round(loss.item(), 4), **score(model, held_out, args.categories)})
             tqdm.write(json.dumps(history[-1]))
     result = {"args": vars(args), "seconds": round(time.time() - start, 1), "history": history}
     if args.out:

@@ -66,3 +66,27 @@ def test_with_colours_the_named_box_has_a_twin_of_its_category_in_another_colour
         twins = [c for c in range(6) if c != hue[n] and ((features[n, 8 + c] > 0) & category).any()]
         assert twins  # the same category in another colour: the category alone does not tell them apart
         assert torch.equal(boxes[n], features[n, :8].sum(0) > 0)
+
+
+def test_the_phrase_names_the_colour_then_the_category_and_ends_on_nav() -> None:
+    from binding import NAV_WORD, phrase_ids
+
+    named, hue = torch.tensor([0, 7]), torch.tensor([5, 2])
+    # go, to, the (0, 1, 2), then the colour (NAV_WORD + 1 + hue), the category (after the 6 colours), [NAV]
+    expected = torch.tensor([[0, 1, 2, 9, 10, 3], [0, 1, 2, 6, 17, 3]])
+    assert NAV_WORD == 3 and torch.equal(phrase_ids(named, hue, colours=6), expected)
+    assert torch.equal(phrase_ids(named, hue, colours=0), torch.tensor([[0, 1, 2, 4, 3], [0, 1, 2, 11, 3]]))
+
+
+def test_with_the_text_encoder_the_heatmap_depends_on_the_words_alone_beside_the_features() -> None:
+    from binding import Binder, draw
+
+    torch.manual_seed(0)
+    model = Binder("convfuser", 8, colours=6, text="encoder").eval()
+    features, named, hue, _, _ = draw(2, 8, 4, 0, torch.Generator().manual_seed(6), colours=6)
+    same = features[:1].expand(2, -1, -1, -1)
+    with torch.no_grad():
+        twice = model(same, named[:1].expand(2), hue[:1].expand(2))
+        other = model(same[:1], (named[:1] + 1) % 8, hue[:1])
+    assert twice.shape == (2, 64, 64) and torch.equal(twice[0], twice[1])  # a function of the inputs
+    assert not torch.allclose(twice[:1], other)  # another category word, another heatmap

@@ -1,0 +1,95 @@
+"""Does a trained model's F_NAV say which object a landmark instruction names? A linear probe on its [NAV] states.
+
+The paper's decoder reads the instruction through F_NAV alone, so F_NAV must carry the named object's category and
+colour for the decoder to find it. The probe: a multinomial logistic regression on the [NAV] states of the train
+split's landmark samples, fitted to the category the instruction names first and, separately, to the colour word
+before it ("none" when the phrase names the category alone), scored on the val split's landmark samples; beside
+it the same on the mean of the LayerNormed final hidden states over the instruction's tokens and [NAV] (does the
+sequence say more than its [NAV] summary?) and the most common class of each label on val::
+
+    python experiments/foundation/referent_probe.py RUN_DIR [RUN_DIR ...] --out experiments/foundation/runs/NAME.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+import torch
+
+from beacon.data.store import open_split
+from beacon.lit.checkpoint import load_stage2
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_named_category
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the ego probe beside this script
+from nav_probe import batches_of, family_samples, fit_predict, instruction_states
+
+CATEGORY_NAMES = [category.name for category in CATEGORIES]
+COLOUR_NAMES = ["none", *COLOURS]
+
+
+def referent_labels(instruction: str) -> tuple[int, int]:
+    """(index in CATEGORY_NAMES of the category a landmark instruction names first, index in COLOUR_NAMES of the
+    colour word right before it, 0 for none)."""
+    category = first_named_category(instruction)
+    if category is None:
+        raise ValueError(f"no catalogue category in {instruction!r}")
+    before = instruction[: re.search(rf"\b{category}\b", instruction).start()].split()
+    colour = before[-1] if before and before[-1] in COLOURS else "none"
+    return CATEGORY_NAMES.index(category), COLOUR_NAMES.index(colour)
+
+
+def accuracy(train_x, train_y, test_x, test_y, classes: int) -> float:
+    """% of the test labels a linear probe fitted on the train features predicts."""
+    return 100.0 * (fit_predict(train_x, train_y, test_x, classes) == test_y).float().mean().item()
+
+
+def most_common(labels: torch.Tensor) -> float:
+    """% of the labels in their most common class."""
+    return 100.0 * labels.bincount().max().item() / len(labels)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="run folders (each with stage2/checkpoints/last.ckpt)")
+    parser.add_argument("--data", default="data/procedural")
+    parser.add_argument("--train-limit", type=int, default=1500)
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    train = family_samples(open_split(args.data, "train"), "landmark", args.train_limit)
+    val = family_samples(open_split(args.data, "val"), "landmark", None)
+    train_labels = torch.tensor([referent_labels(sample["instruction"]) for sample in train])
+    val_labels = torch.tensor([referent_labels(sample["instruction"]) for sample in val])
+    labels = {"category": (0, len(CATEGORY_NAMES)), "colour": (1, len(COLOUR_NAMES))}
+    result = {
+        "val_landmark_samples": len(val),
+        "train_landmark_samples": len(train),
+        "most_common": {name: most_common(val_labels[:, column]) for name, (column, _) in labels.items()},
+        "runs": {},
+    }
+    train_batches, val_batches = batches_of(train), batches_of(val)
+    for run in args.runs:
+        model = load_stage2(run / "stage2" / "checkpoints" / "last.ckpt").model.eval()
+        train_states, val_states = instruction_states(model, train_batches), instruction_states(model, val_batches)
+        scores = {}
+        for reader, (train_x, val_x) in {
+            "nav": (train_states[0], val_states[0]),
+            "token_mean": (train_states[1], val_states[1]),
+        }.items():
+            scores[reader] = {
+                name: accuracy(train_x, train_labels[:, column], val_x, val_labels[:, column], classes)
+                for name, (column, classes) in labels.items()
+            }
+        result["runs"][str(run)] = scores
+        print(run, json.dumps({k: {n: round(v, 1) for n, v in s.items()} for k, s in scores.items()}))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps({k: v for k, v in result.items() if k != "runs"}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
