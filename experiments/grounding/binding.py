@@ -146,6 +146,14 @@ class Binder(nn.Module):
             self.colour_words = nn.Embedding(colours, width) if colours else None
         self.text = text
         self.fusion = FUSIONS[fusion](bev_channels, width, GRID.size, GRID.extent_m, GRID.cell_m, **options)
+        self.name_category, self.name_colour = nn.Linear(width, categories), nn.Linear(width, max(colours, 1))
+
+    def naming_loss(self, named: torch.Tensor, hue: torch.Tensor) -> torch.Tensor:
+        """Cross-entropy of linear readouts of F_NAV against the named category and colour (beyond the paper: asks
+        the words' summary to keep them)."""
+        nav = self.words_of(named, hue)[0]
+        loss = nn.functional.cross_entropy(self.name_category(nav), named)
+        return loss + (nn.functional.cross_entropy(self.name_colour(nav), hue) if self.colours else 0.0)
 
     def words_of(self, named: torch.Tensor, hue: torch.Tensor):
         """named (B,), hue (B,) -> nav (B, D), hidden (B, T, D), mask (B, T) bool: what the fusion reads."""
@@ -218,6 +226,12 @@ def main() -> None:
         default="lookup",
         help="F_NAV a learnt embedding of the named words, or a transformer's [NAV] state on the phrase",
     )
+    parser.add_argument(
+        "--name-weight",
+        type=float,
+        default=0.0,
+        help="add this times the cross-entropy of linear readouts of F_NAV naming the category and colour",
+    )
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--lr", type=float, default=1e-3)
@@ -227,6 +241,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.coordinates and args.fusion != "convfuser":
         parser.error("--coordinates needs --fusion convfuser")
+    if args.name_weight < 0:
+        parser.error("--name-weight must be >= 0")
     if args.steps < 1 or args.held_out < 1:
         parser.error("--steps and --held-out must be at least 1")
     if not 1 <= args.objects <= args.categories:
@@ -258,6 +274,8 @@ def main() -> None:
         )
         logits = model(features, named, hue)
         loss = region_loss(HeadOutput("heatmap", logits=logits), {"region_mask": region})
+        if args.name_weight > 0:
+            loss = loss + args.name_weight * model.naming_loss(named, hue)
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
