@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import re
 import sys
 from pathlib import Path
 
@@ -41,7 +40,7 @@ from beacon.lit.checkpoint import stage2_and_split
 from beacon.metrics.chance import random_object_per_sample
 from beacon.metrics.evaluation import predict
 from beacon.metrics.navigation import THRESHOLDS, per_sample, target_fields
-from beacon.sim.procedural.catalogue import COLOURS, first_named_category
+from beacon.sim.procedural.catalogue import first_reference
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the breakdown beside this script
 from referent_breakdown import CHUNK, DISTANCE_BINS_M, SEEN_BINS, item_category_pixels
@@ -54,11 +53,7 @@ COVERAGE_BINS = (0.0, 0.15, 0.5, 0.8)
 
 def names_colour(instruction: str) -> bool:
     """Whether the first reference of a landmark instruction names a colour: the word before its category."""
-    category = first_named_category(instruction)
-    if category is None:
-        raise ValueError(f"no catalogue category in {instruction!r}")
-    before = instruction[: re.search(rf"\b{category}\b", instruction).start()].split()
-    return bool(before) and before[-1] in COLOURS
+    return first_reference(instruction)[1] is not None
 
 
 def region_coverage(sample: dict, grid) -> float:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from pathlib import Path
 
@@ -22,7 +21,7 @@ import torch
 
 from beacon.data.store import open_split
 from beacon.lit.checkpoint import load_stage2
-from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_named_category
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_reference
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the ego probe beside this script
 from nav_probe import batches_of, family_samples, fit_predict, instruction_states
@@ -34,12 +33,8 @@ COLOUR_NAMES = ["none", *COLOURS]
 def referent_labels(instruction: str) -> tuple[int, int]:
     """(index in CATEGORY_NAMES of the category a landmark instruction names first, index in COLOUR_NAMES of the
     colour word right before it, 0 for none)."""
-    category = first_named_category(instruction)
-    if category is None:
-        raise ValueError(f"no catalogue category in {instruction!r}")
-    before = instruction[: re.search(rf"\b{category}\b", instruction).start()].split()
-    colour = before[-1] if before and before[-1] in COLOURS else "none"
-    return CATEGORY_NAMES.index(category), COLOUR_NAMES.index(colour)
+    category, colour = first_reference(instruction)
+    return CATEGORY_NAMES.index(category), COLOUR_NAMES.index(colour or "none")
 
 
 def accuracy(train_x, train_y, test_x, test_y, classes: int) -> float:

@@ -8,3 +8,6 @@ referent_sigma_m: 0.4
 # Beyond the paper, off: > 0 adds that times the same cross-entropy of the fusion's guess of the target
 # (model.fusion.nav_guess) against the target's position.
 guess_weight: 0.0
+# Beyond the paper, off: > 0 adds that times the cross-entropy naming the first referred object's category and colour
+# from [NAV] on the landmark samples (needs model.fusion.name_referent).
+naming_weight: 0.0

@@ -9,6 +9,7 @@ from torch import nn
 from beacon.geometry import BEVGrid
 from beacon.models.fusion.cell_coordinates import cell_centres, coordinate_channels
 from beacon.models.fusion.nav_to_bev import NavToBEV
+from beacon.models.fusion.referent_namer import ReferentNamer
 from beacon.models.kinds import FusionOutput, Referent
 from beacon.registry import register
 
@@ -52,6 +53,11 @@ class ConvFuserDecoder(nn.Module):
     features to one logit per working cell and a softmax over them, returned as :class:`FusionOutput`'s
     ``referent`` (one slot) for ``loss.referent_weight`` to pull toward the first named object, so that the fuser
     itself learns to mark the cells that hold what the instruction names. The logits do not read it either.
+
+    With ``name_referent`` (beyond the paper, a training aid of the same kind): linear maps of the LayerNormed [NAV]
+    state to the catalogue's categories and colours (and none), returned as :class:`FusionOutput`'s ``named`` for
+    ``loss.naming_weight`` to supervise with the first named object's words, so that the one vector the decoder
+    reads keeps which object the instruction names. The logits do not read it either.
     """
 
     def __init__(
@@ -71,6 +77,7 @@ class ConvFuserDecoder(nn.Module):
         fused_referent: bool = False,
         normalize_bev: bool = False,
         coordinates: bool = False,
+        name_referent: bool = False,
     ) -> None:
         super().__init__()
         if work_stride < 1 or grid_size % work_stride:
@@ -96,6 +103,7 @@ class ConvFuserDecoder(nn.Module):
             self.register_buffer("centres", cell_centres(grid, guess_size), persistent=False)
             self.guess_norm = nn.LayerNorm(nav_dim)
             self.guess = nn.Linear(nav_dim, guess_size * guess_size)
+        self.namer = ReferentNamer(nav_dim) if name_referent else None
         self.bev_norm = nn.BatchNorm2d(bev_channels) if normalize_bev else nn.Identity()
         self.nav_to_bev = NavToBEV(nav_dim, grid_size // work_stride, nav_channels, start_size)
         extra = 0 if self.coordinates is None else len(self.coordinates)
@@ -118,7 +126,7 @@ class ConvFuserDecoder(nn.Module):
         if stride > 1:
             logits = F.interpolate(logits, scale_factor=stride, mode="bilinear", align_corners=False)
         logits = logits[:, 0]
-        if self.guess is None and self.referent is None:
+        if self.guess is None and self.referent is None and self.namer is None:
             return logits
         # float32 under autocast too: the distributions over the cells and the losses taken on them
         referent, guess = None, None
@@ -128,4 +136,5 @@ class ConvFuserDecoder(nn.Module):
         if self.guess is not None:
             log_p = torch.log_softmax(self.guess(self.guess_norm(nav)).float(), dim=-1)[:, None]
             guess = Referent(log_p, self.centres)
-        return FusionOutput(logits, referent, guess)
+        named = None if self.namer is None else self.namer(nav)
+        return FusionOutput(logits, referent, guess, named)

@@ -32,7 +32,9 @@ class HeatmapHead(nn.Module):
             )
         fused = self.fusion(bev, nav, hidden, hidden_mask)
         if isinstance(fused, FusionOutput):
-            return HeadOutput("heatmap", logits=fused.logits, referent=fused.referent, guess=fused.guess)
+            return HeadOutput(
+                "heatmap", logits=fused.logits, referent=fused.referent, guess=fused.guess, named=fused.named
+            )
         return HeadOutput("heatmap", logits=fused)
 
     def predict_xy(self, output: HeadOutput) -> torch.Tensor:

@@ -1,12 +1,13 @@
 """``loss=region_bce``: BCE of every BEV cell against the geodesic target region (paper §IV-D), plus, beyond the
-paper and off by default, the referent supervision of :mod:`beacon.models.loss.referent_cross_entropy` and the same
-cross-entropy for the fusion's guess of the target."""
+paper and off by default, the referent supervision of :mod:`beacon.models.loss.referent_cross_entropy`, the same
+cross-entropy for the fusion's guess of the target, and a cross-entropy naming the referred object from [NAV]."""
 
 from __future__ import annotations
 
 import torch
 from torch import nn
 
+from beacon.models.fusion.referent_namer import reference_classes
 from beacon.models.kinds import HeadOutput
 from beacon.models.loss.referent_cross_entropy import referent_loss
 from beacon.models.loss.terms import TermsLoss
@@ -19,7 +20,10 @@ class RegionBCELoss(TermsLoss):
     ``pos_weight`` > 1 up-weights the (few) region cells. ``referent_weight`` > 0 adds that times the referent
     cross-entropy (needs a fusion that locates referents, ``fusion=referent``, and a dataset with ``referred_xy``);
     ``guess_weight`` > 0 adds that times the same cross-entropy of the fusion's guess of the target
-    (``fusion.nav_guess``) against ``target_xy``, on every sample of every family inside the grid."""
+    (``fusion.nav_guess``) against ``target_xy``, on every sample of every family inside the grid; ``naming_weight``
+    > 0 adds that times the cross-entropy of the fusion's naming of the first referred object from [NAV]
+    (``fusion.name_referent``) against the category and the colour word of the landmark instructions (the sum of
+    the two, averaged over the batch's landmark samples; 0 in a batch without one)."""
 
     requires = "heatmap"
 
@@ -30,18 +34,21 @@ class RegionBCELoss(TermsLoss):
         referent_sigma_m: float = 0.4,
         grid_extent_m: float = 6.4,
         guess_weight: float = 0.0,
+        naming_weight: float = 0.0,
     ) -> None:
         super().__init__()
-        if referent_weight < 0 or guess_weight < 0 or referent_sigma_m <= 0:
+        if referent_weight < 0 or guess_weight < 0 or naming_weight < 0 or referent_sigma_m <= 0:
             raise ValueError(
-                "need referent_weight >= 0, guess_weight >= 0 and referent_sigma_m > 0, got "
-                f"{referent_weight}, {guess_weight}, {referent_sigma_m}"
+                "need referent_weight >= 0, guess_weight >= 0, naming_weight >= 0 and referent_sigma_m > 0, got "
+                f"{referent_weight}, {guess_weight}, {naming_weight}, {referent_sigma_m}"
             )
         self.pos_weight, self.referent_weight, self.guess_weight = pos_weight, referent_weight, guess_weight
+        self.naming_weight = naming_weight
         self.referent_sigma_m, self.grid_extent_m = referent_sigma_m, grid_extent_m
 
     def terms(self, output: HeadOutput, batch: dict) -> dict[str, torch.Tensor]:
-        """{"region": the BCE} and, when their weights are > 0, "referent" and "guess", each times its weight."""
+        """{"region": the BCE} and, when their weights are > 0, "referent", "guess" and "naming", each times its
+        weight."""
         if output.kind != "heatmap":
             raise ValueError(f"loss=region_bce needs a heatmap head, got a {output.kind} head; use loss=point")
         logits = output.logits.float()  # the loss in float32 under autocast too
@@ -66,4 +73,24 @@ class RegionBCELoss(TermsLoss):
             targets = [[point] for point in batch["target_xy"].tolist()]
             extra = referent_loss(output.guess, targets, self.referent_sigma_m, self.grid_extent_m)
             terms["guess"] = self.guess_weight * extra
+        if self.naming_weight > 0:
+            if output.named is None:
+                raise ValueError(
+                    "loss.naming_weight > 0 needs a fusion that names the referent (model.fusion.name_referent=true)"
+                )
+            terms["naming"] = self.naming_weight * naming_loss(output.named, batch)
         return terms
+
+
+def naming_loss(named: tuple[torch.Tensor, torch.Tensor], batch: dict) -> torch.Tensor:
+    """Cross-entropy of the category (B, K) and colour (B, C + 1) logits against the first referred object's words,
+    summed, averaged over the landmark samples of the batch (``family``, ``instruction``); 0 without one."""
+    category_logits, colour_logits = named
+    rows = [i for i, family in enumerate(batch["family"]) if family == "landmark"]
+    if not rows:
+        return category_logits.sum() * 0.0
+    labels = torch.tensor([reference_classes(batch["instruction"][i]) for i in rows], device=category_logits.device)
+    rows = torch.tensor(rows, device=category_logits.device)
+    return nn.functional.cross_entropy(category_logits[rows], labels[:, 0]) + nn.functional.cross_entropy(
+        colour_logits[rows], labels[:, 1]
+    )

@@ -78,3 +78,14 @@ def first_named_category(instruction: str) -> str | None:
     words only ("armchair" is not "chair", "stand behind" not "tv stand"), or None."""
     found = [(m.start(), c.name) for c in CATEGORIES if (m := re.search(rf"\b{c.name}\b", instruction))]
     return min(found)[1] if found else None
+
+
+def first_reference(instruction: str) -> tuple[str, str | None]:
+    """(category, colour) of the object a landmark instruction names first: :func:`first_named_category` and the
+    colour word right before it, None when the phrase names the category alone ("the chair", said only when it is
+    the one chair of the local area). Raises ValueError when the instruction names no catalogue category."""
+    category = first_named_category(instruction)
+    if category is None:
+        raise ValueError(f"no catalogue category in {instruction!r}")
+    before = instruction[: re.search(rf"\b{category}\b", instruction).start()].split()
+    return category, (before[-1] if before and before[-1] in COLOURS else None)

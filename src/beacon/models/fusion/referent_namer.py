@@ -1,0 +1,33 @@
+"""Naming the first referred object from [NAV]: the readout ``fusion.name_referent`` adds for ``loss.naming_weight``."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_reference
+
+#: The colour classes: the catalogue's colours in order, then "none" (the phrase names the category alone).
+COLOUR_CLASSES = (*COLOURS, None)
+
+
+def reference_classes(instruction: str) -> tuple[int, int]:
+    """(category index in the catalogue, colour index in COLOUR_CLASSES) of the object a landmark instruction names
+    first (:func:`~beacon.sim.procedural.catalogue.first_reference`)."""
+    category, colour = first_reference(instruction)
+    return [c.name for c in CATEGORIES].index(category), COLOUR_CLASSES.index(colour)
+
+
+class ReferentNamer(nn.Module):
+    """nav (B, D) -> (category logits (B, K), colour logits (B, C + 1)): linear maps of LayerNorm(F_NAV), in
+    float32 under autocast too (the cross-entropy is taken on them)."""
+
+    def __init__(self, nav_dim: int) -> None:
+        super().__init__()
+        self.norm = nn.LayerNorm(nav_dim)
+        self.category = nn.Linear(nav_dim, len(CATEGORIES))
+        self.colour = nn.Linear(nav_dim, len(COLOUR_CLASSES))
+
+    def forward(self, nav: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        normed = self.norm(nav)
+        return self.category(normed).float(), self.colour(normed).float()

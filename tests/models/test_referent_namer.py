@@ -1,0 +1,88 @@
+"""fusion.name_referent and loss.naming_weight: [NAV] names the first referred object's category and colour."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from beacon.geometry import BEVGrid
+from beacon.models.fusion.convfuser import ConvFuserDecoder
+from beacon.models.fusion.referent_namer import COLOUR_CLASSES, reference_classes
+from beacon.models.kinds import FusionOutput, HeadOutput
+from beacon.models.loss.region_bce import RegionBCELoss
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_reference
+
+GRID = BEVGrid(6.4, 0.2)
+CATEGORY_NAMES = [c.name for c in CATEGORIES]
+
+
+def test_the_first_reference_is_the_first_named_category_and_the_colour_word_before_it() -> None:
+    assert first_reference("stand behind the brown chair") == ("chair", "brown")
+    assert first_reference("walk between the lamp and the red table") == ("lamp", None)
+    assert first_reference("go to the left of the red armchair") == ("armchair", "red")
+    with pytest.raises(ValueError, match="no catalogue category"):
+        first_reference("turn left and walk 2 meters")
+    assert reference_classes("stand behind the brown chair") == (
+        CATEGORY_NAMES.index("chair"),
+        list(COLOURS).index("brown"),
+    )
+    assert reference_classes("past the sofa and stop") == (CATEGORY_NAMES.index("sofa"), len(COLOURS))
+    assert COLOUR_CLASSES[-1] is None and len(COLOUR_CLASSES) == len(COLOURS) + 1
+
+
+def test_naming_leaves_the_logits_as_they_are_and_reads_nav_alone() -> None:
+    torch.manual_seed(0)
+    plain = ConvFuserDecoder(8, 16, GRID.size).eval()
+    naming = ConvFuserDecoder(8, 16, GRID.size, name_referent=True).eval()
+    missing, unexpected = naming.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and all(key.startswith("namer.") for key in missing) and missing
+    torch.manual_seed(1)
+    bev, nav = torch.randn(2, 8, GRID.size, GRID.size), torch.randn(2, 16)
+    hidden, mask = torch.randn(2, 5, 16), torch.ones(2, 5, dtype=torch.bool)
+    with torch.no_grad():
+        out = naming(bev, nav, hidden, mask)
+        other_scene = naming(torch.randn_like(bev), nav, torch.randn_like(hidden), mask)
+        expected = plain(bev, nav, hidden, mask)
+    assert isinstance(out, FusionOutput) and out.referent is None and out.guess is None
+    torch.testing.assert_close(out.logits, expected, rtol=0, atol=0)  # the paper's forward, unchanged
+    category, colour = out.named
+    assert category.shape == (2, len(CATEGORIES)) and colour.shape == (2, len(COLOURS) + 1)
+    torch.testing.assert_close(other_scene.named[0], category)  # [NAV] alone
+    normed = (nav - nav.mean(-1, keepdim=True)) / torch.sqrt(nav.var(-1, unbiased=False, keepdim=True) + 1e-5)
+    with torch.no_grad():
+        by_hand = normed @ naming.namer.category.weight.T + naming.namer.category.bias
+    torch.testing.assert_close(category, by_hand, atol=1e-5, rtol=1e-5)
+
+
+def test_region_bce_adds_the_naming_cross_entropy_over_the_landmark_samples_alone() -> None:
+    torch.manual_seed(3)
+    logits = torch.randn(3, 4, 4)
+    named = (torch.randn(3, len(CATEGORIES)), torch.randn(3, len(COLOURS) + 1))
+    batch = {
+        "region_mask": torch.rand(3, 4, 4) > 0.8,
+        "family": ["landmark", "ego", "landmark"],
+        "instruction": ["stand behind the brown chair", "turn left and walk 2 meters", "past the sofa and stop"],
+    }
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(
+        logits, batch["region_mask"].float(), pos_weight=torch.tensor(10.0)
+    )
+
+    def nll(row: torch.Tensor, k: int) -> float:  # -log softmax(row)[k], by hand
+        return -(row[k].item() - math.log(row.exp().sum().item()))
+
+    chair, sofa = CATEGORY_NAMES.index("chair"), CATEGORY_NAMES.index("sofa")
+    brown, none = list(COLOURS).index("brown"), len(COLOURS)
+    expected = (nll(named[0][0], chair) + nll(named[0][2], sofa)) / 2 + (
+        nll(named[1][0], brown) + nll(named[1][2], none)
+    ) / 2
+    loss = RegionBCELoss(pos_weight=10.0, naming_weight=0.5)
+    output = HeadOutput("heatmap", logits=logits, named=named)
+    assert loss(output, batch).item() == pytest.approx(bce.item() + 0.5 * expected, rel=1e-5)
+    no_landmark = {**batch, "family": ["ego"] * 3}
+    assert loss(output, no_landmark).item() == pytest.approx(bce.item(), rel=1e-6)
+    with pytest.raises(ValueError, match="name_referent"):
+        loss(HeadOutput("heatmap", logits=logits), batch)
+    with pytest.raises(ValueError, match="naming_weight"):
+        RegionBCELoss(naming_weight=-1.0)
