@@ -156,6 +156,12 @@ def check_composition(model_cfg: DictConfig) -> None:
             "loss.guess_weight > 0 needs a fusion that guesses the target: model/fusion=referent or convfuser "
             "with model.fusion.nav_guess=true, under a head that takes a fusion"
         )
+    names = fusion is not None and model_cfg.fusion.get("name_referent", False)
+    if float(model_cfg.loss.get("naming_weight", 0.0)) > 0 and not names:
+        raise CompositionError(
+            "loss.naming_weight > 0 needs a fusion that names the referent from [NAV]: convfuser with "
+            "model.fusion.name_referent=true, under a head that takes a fusion"
+        )
 
 
 def grid_context(grid: BEVGrid) -> dict[str, Any]:
