@@ -59,7 +59,7 @@ from beacon.models.head.grid_argmax import argmax_xy
 from beacon.models.image_branch.lift import lift_to_bev
 from beacon.models.kinds import FusionOutput, HeadOutput
 from beacon.models.loss.referent_cross_entropy import referent_loss
-from beacon.models.loss.region_bce import RegionBCELoss
+from beacon.models.loss.region_bce import RegionBCELoss, naming_loss
 from beacon.models.vlm.tiny import language_config
 from beacon.models.vlm.tokenizer import NAV_TOKEN, build_tokenizer
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_named_category
@@ -307,6 +307,7 @@ class Probe(nn.Module):
         nav_start_size: int | None = None,
         normalize_bev: bool = False,
         coordinates: bool = False,
+        name_referent: bool = False,
     ):
         super().__init__()
         self.colour = colour
@@ -326,6 +327,7 @@ class Probe(nn.Module):
         options |= {"start_size": nav_start_size} if nav_start_size is not None else {}  # the paper's decoders' only
         options |= {"normalize_bev": True} if normalize_bev else {}  # the paper's decoders' only
         options |= {"coordinates": True} if coordinates else {}  # fusion=convfuser's only
+        options |= {"name_referent": True} if name_referent else {}  # fusion=convfuser's only
         self.fusion = FUSIONS[fusion](bev_channels, width, grid.size, grid.extent_m, grid.cell_m, **options)
 
     def forward(self, bev: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor, nav_index: torch.Tensor):
@@ -337,7 +339,7 @@ class Probe(nn.Module):
         nav, hidden, mask = self.text(ids, mask, nav_index)
         fused = self.fusion(self.stem(bev), nav, hidden, mask)
         if isinstance(fused, FusionOutput):
-            return HeadOutput("heatmap", logits=fused.logits, referent=fused.referent)
+            return HeadOutput("heatmap", logits=fused.logits, referent=fused.referent, named=fused.named)
         return HeadOutput("heatmap", logits=fused)
 
 
@@ -475,6 +477,12 @@ def main() -> None:
         help="fusion=convfuser: the cells' coordinate channels in the fuser's concatenation (beyond the paper)",
     )
     parser.add_argument(
+        "--name-weight",
+        type=float,
+        default=0.0,
+        help="fusion=convfuser: [NAV] names the first referred object's category and colour (loss.naming_weight)",
+    )
+    parser.add_argument(
         "--region-weight", type=float, default=1.0, help="the region BCE's weight (0: train the referent alone)"
     )
     parser.add_argument(
@@ -497,7 +505,8 @@ def main() -> None:
     for flag, value in (("--nav-start-size", args.nav_start_size), ("--normalize-bev", args.normalize_bev)):
         if value not in (None, False) and not args.fusion.startswith("convfuser"):
             parser.error(f"{flag} needs --fusion convfuser or convfuser_second")
-    for flag, value in (("--fused-referent", args.fused_referent), ("--coordinates", args.coordinates)):
+    named = ("--name-weight", args.name_weight > 0)
+    for flag, value in (("--fused-referent", args.fused_referent), ("--coordinates", args.coordinates), named):
         if value and args.fusion != "convfuser":
             parser.error(f"{flag} needs --fusion convfuser")
     if args.referent_weight and not (args.fusion == "referent" or args.fused_referent):
@@ -533,6 +542,7 @@ def main() -> None:
         nav_start_size=args.nav_start_size,
         normalize_bev=args.normalize_bev,
         coordinates=args.coordinates,
+        name_referent=args.name_weight > 0,
     )
     if args.load:
         model.load_state_dict(torch.load(args.load))
@@ -555,6 +565,9 @@ def main() -> None:
         loss = args.region_weight * region_loss(
             output, {"region_mask": torch.stack([s["region_mask"] for s in samples])}
         )
+        if args.name_weight:
+            words = {"family": [s["family"] for s in samples], "instruction": [s["instruction"] for s in samples]}
+            loss = loss + args.name_weight * naming_loss(output.named, words)
         if args.referent_weight:
             referred = [s["referred_xy"] for s in samples]
             loss = loss + args.referent_weight * referent_loss(
