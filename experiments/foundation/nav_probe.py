@@ -123,16 +123,22 @@ def linear_probe(train_x, train_y, test_x, test_y, classes: int, steps: int = 50
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def probe_command(description: str, family: str) -> tuple[argparse.Namespace, list[dict], list[dict]]:
+    """A probe script's command line (run folders, ``--data``, ``--train-limit``, ``--out``) and its samples of
+    ``family``: the train split's first ``--train-limit`` and the whole val split's; the seed set to 0."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("runs", nargs="+", type=Path, help="run folders (each with stage2/checkpoints/last.ckpt)")
     parser.add_argument("--data", default="data/procedural")
     parser.add_argument("--train-limit", type=int, default=1500)
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     torch.manual_seed(0)
-    train = family_samples(open_split(args.data, "train"), "ego", args.train_limit)
-    val = family_samples(open_split(args.data, "val"), "ego", None)
+    train = family_samples(open_split(args.data, "train"), family, args.train_limit)
+    return args, train, family_samples(open_split(args.data, "val"), family, None)
+
+
+def main() -> None:
+    args, train, val = probe_command(__doc__.splitlines()[0], "ego")
     train_labels = torch.tensor([label_of(sample)[0] for sample in train])
     val_info = [(label_of(sample), sample["target_xy"]) for sample in val]
     val_labels = torch.tensor([label for (label, _, _), _ in val_info])

@@ -12,19 +12,17 @@ sequence say more than its [NAV] summary?) and the most common class of each lab
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import torch
 
-from beacon.data.store import open_split
 from beacon.lit.checkpoint import load_stage2
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_reference
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the ego probe beside this script
-from nav_probe import batches_of, family_samples, fit_predict, instruction_states
+from nav_probe import batches_of, fit_predict, instruction_states, probe_command
 
 CATEGORY_NAMES = [category.name for category in CATEGORIES]
 COLOUR_NAMES = ["none", *COLOURS]
@@ -48,15 +46,7 @@ def most_common(labels: torch.Tensor) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", type=Path, help="run folders (each with stage2/checkpoints/last.ckpt)")
-    parser.add_argument("--data", default="data/procedural")
-    parser.add_argument("--train-limit", type=int, default=1500)
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args()
-    torch.manual_seed(0)
-    train = family_samples(open_split(args.data, "train"), "landmark", args.train_limit)
-    val = family_samples(open_split(args.data, "val"), "landmark", None)
+    args, train, val = probe_command(__doc__.splitlines()[0], "landmark")
     train_labels = torch.tensor([referent_labels(sample["instruction"]) for sample in train])
     val_labels = torch.tensor([referent_labels(sample["instruction"]) for sample in val])
     labels = {"category": (0, len(CATEGORY_NAMES)), "colour": (1, len(COLOUR_NAMES))}
