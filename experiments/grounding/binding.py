@@ -16,6 +16,7 @@ box without reading the words gives ``hit`` about 100 / objects). Usage::
     python experiments/grounding/binding.py --fusion convfuser --offset 5 --relation behind ...  # away from the agent
     python experiments/grounding/binding.py --fusion convfuser --colours 6 ...  # colour and category: a twin to tell
     python experiments/grounding/binding.py --fusion convfuser --colours 6 --text encoder ...  # read by a transformer
+    python experiments/grounding/binding.py --fusion convfuser --offset 5 --relation any ...  # the move said by a word
 """
 
 from __future__ import annotations
@@ -40,6 +41,11 @@ from beacon.models.loss.region_bce import RegionBCELoss
 GRID = BEVGrid(6.4, 0.2)  # the probe's grid: 64 cells of 0.2 m a side
 
 
+#: The relation words of ``relation`` "any" and the (cos, sin) of each one's turn from "behind" (away from the agent).
+RELATION_WORDS = ("behind", "in front of", "left of", "right of")
+RELATION_TURNS = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
+
+
 def draw(
     count: int,
     categories: int,
@@ -50,16 +56,20 @@ def draw(
     colours: int = 0,
 ):
     """-> features (count, categories + colours, G, G) one-hot, named (count,) int64, hue (count,) int64 (the named
-    box's colour; zeros without colours), region (count, G, G) bool, boxes (count, G, G) bool (the cells of any box).
+    box's colour; zeros without colours), said (count,) int64 (the relation word's index in RELATION_WORDS with
+    ``relation`` "any", else zeros), region (count, G, G) bool, boxes (count, G, G) bool (the cells of any box).
     The region is the named box moved ``offset`` cells along +x (``relation`` "forward") or away from the grid's
     centre, the agent, along the box centre's bearing ("behind": the move rounded to whole cells; a sample whose moved
-    box would leave the grid is drawn again). With ``colours`` C > 0 every box also has one of C colours (channels
-    ``categories`` onwards), and one box shares the named box's category in another colour: the words must name both."""
+    box would leave the grid is drawn again); with "any" each sample's relation is drawn from RELATION_WORDS and the
+    move turned by its angle from "behind" (the check's rows are x and its columns y, as the agent frame's). With
+    ``colours`` C > 0 every box also has one of C colours (channels ``categories`` onwards), and one box shares the
+    named box's category in another colour: the words must name both."""
     size = GRID.size
     features = torch.zeros(count, categories + colours, size, size)
     region = torch.zeros(count, size, size, dtype=torch.bool)
     named = torch.zeros(count, dtype=torch.int64)
     hue = torch.zeros(count, dtype=torch.int64)
+    said = torch.zeros(count, dtype=torch.int64)
     n = 0
     while n < count:
         features[n] = 0.0
@@ -94,14 +104,21 @@ def draw(
             bearing = cells.nonzero().float().mean(0) - (size - 1) / 2
             if bearing.norm() < 1.0:
                 continue
-            move = torch.round(offset * bearing / bearing.norm()).long()
+            direction = bearing / bearing.norm()
+            if relation == "any":
+                said[n] = int(torch.randint(len(RELATION_WORDS), (1,), generator=generator))
+                cos, sin = RELATION_TURNS[int(said[n])]
+                direction = torch.stack(
+                    [cos * direction[0] - sin * direction[1], sin * direction[0] + cos * direction[1]]
+                )
+            move = torch.round(offset * direction).long()
             moved = cells.nonzero() + move
             if (moved < 0).any() or (moved >= size).any():
                 continue
             region[n] = False
             region[n, moved[:, 0], moved[:, 1]] = True
         n += 1
-    return features, named, hue, region, features[:, :categories].sum(1) > 0
+    return features, named, hue, said, region, features[:, :categories].sum(1) > 0
 
 
 #: The phrase's fixed words ("go to the"), then the [NAV] token; the colour and category words follow them in the
@@ -110,11 +127,17 @@ LEAD_WORDS = 3
 NAV_WORD = LEAD_WORDS
 
 
-def phrase_ids(named: torch.Tensor, hue: torch.Tensor, colours: int) -> torch.Tensor:
+def phrase_ids(
+    named: torch.Tensor, hue: torch.Tensor, colours: int, said: torch.Tensor | None = None, categories: int = 0
+) -> torch.Tensor:
     """named (B,), hue (B,) -> ids (B, T): "go to the [<colour>] <category> [NAV]", one token per word; colour words
-    are ids NAV_WORD + 1 .. NAV_WORD + C, category words the ids after them."""
+    are ids NAV_WORD + 1 .. NAV_WORD + C, category words the ids after them. With ``said`` (B,) the relation word
+    (one token, the ids after the ``categories`` category words) takes the place of "to"."""
     first_category = NAV_WORD + 1 + colours
-    words = [torch.arange(LEAD_WORDS).expand(len(named), LEAD_WORDS)]
+    lead = torch.arange(LEAD_WORDS).expand(len(named), LEAD_WORDS)
+    if said is not None:
+        lead = torch.cat([lead[:, :1], first_category + categories + said[:, None], lead[:, 2:]], 1)
+    words = [lead]
     words += [NAV_WORD + 1 + hue[:, None]] if colours else []
     words += [first_category + named[:, None], torch.full((len(named), 1), NAV_WORD)]
     return torch.cat(words, 1)
@@ -124,7 +147,8 @@ class Binder(nn.Module):
     """features (B, K + C, G, G), named (B,), hue (B,) -> logits (B, G, G): a 3 × 3 conv stem, the words and the
     fusion under test. ``text`` "lookup": F_NAV is the category's learnt embedding (plus the colour's when there are
     colours); "encoder": the phrase of :func:`phrase_ids` read by the probe's transformer, F_NAV its [NAV] state and
-    its token states the fusion's ``hidden`` (as the probe and the benchmark give them)."""
+    its token states the fusion's ``hidden`` (as the probe and the benchmark give them). With ``relations`` the words
+    also say the relation (``said`` (B,), an index in RELATION_WORDS): one more learnt embedding, or one more word."""
 
     def __init__(
         self,
@@ -134,40 +158,47 @@ class Binder(nn.Module):
         width: int = 128,
         bev_channels: int = 32,
         text: str = "lookup",
+        relations: bool = False,
         **options,
     ) -> None:
         super().__init__()
-        self.colours = colours
+        self.colours, self.categories, self.relations = colours, categories, relations
         self.stem = nn.Conv2d(categories + colours, bev_channels, 3, padding=1)
         if text == "encoder":
-            self.reader = TextEncoder(NAV_WORD + 1 + colours + categories, width)
+            said_words = len(RELATION_WORDS) if relations else 0
+            self.reader = TextEncoder(NAV_WORD + 1 + colours + categories + said_words, width)
         else:
             self.words = nn.Embedding(categories, width)
             self.colour_words = nn.Embedding(colours, width) if colours else None
+            self.relation_words = nn.Embedding(len(RELATION_WORDS), width) if relations else None
         self.text = text
         self.fusion = FUSIONS[fusion](bev_channels, width, GRID.size, GRID.extent_m, GRID.cell_m, **options)
         self.name_category, self.name_colour = nn.Linear(width, categories), nn.Linear(width, max(colours, 1))
 
-    def naming_loss(self, named: torch.Tensor, hue: torch.Tensor) -> torch.Tensor:
+    def naming_loss(self, named: torch.Tensor, hue: torch.Tensor, said: torch.Tensor) -> torch.Tensor:
         """Cross-entropy of linear readouts of F_NAV against the named category and colour (beyond the paper: asks
         the words' summary to keep them)."""
-        nav = self.words_of(named, hue)[0]
+        nav = self.words_of(named, hue, said)[0]
         loss = nn.functional.cross_entropy(self.name_category(nav), named)
         return loss + (nn.functional.cross_entropy(self.name_colour(nav), hue) if self.colours else 0.0)
 
-    def words_of(self, named: torch.Tensor, hue: torch.Tensor):
-        """named (B,), hue (B,) -> nav (B, D), hidden (B, T, D), mask (B, T) bool: what the fusion reads."""
+    def words_of(self, named: torch.Tensor, hue: torch.Tensor, said: torch.Tensor):
+        """named (B,), hue (B,), said (B,) -> nav (B, D), hidden (B, T, D), mask (B, T) bool: what the fusion reads."""
         if self.text == "encoder":
-            ids = phrase_ids(named, hue, self.colours)
+            ids = phrase_ids(named, hue, self.colours, said if self.relations else None, self.categories)
             mask = torch.ones_like(ids, dtype=torch.bool)
             return self.reader(ids, mask, torch.full((len(ids),), ids.shape[1] - 1))
         nav = self.words(named)
         if self.colour_words is not None:
             nav = nav + self.colour_words(hue)
+        if self.relation_words is not None:
+            nav = nav + self.relation_words(said)
         return nav, nav[:, None], torch.ones(len(named), 1, dtype=torch.bool)
 
-    def forward(self, features: torch.Tensor, named: torch.Tensor, hue: torch.Tensor) -> torch.Tensor:
-        out = self.fusion(self.stem(features), *self.words_of(named, hue))
+    def forward(
+        self, features: torch.Tensor, named: torch.Tensor, hue: torch.Tensor, said: torch.Tensor
+    ) -> torch.Tensor:
+        out = self.fusion(self.stem(features), *self.words_of(named, hue, said))
         return out.logits if isinstance(out, FusionOutput) else out
 
     @torch.no_grad()
@@ -178,15 +209,18 @@ class Binder(nn.Module):
         hues = max(self.colours, 1)
         named = torch.arange(categories).repeat_interleave(hues)
         hue = torch.arange(hues).repeat(categories) if self.colours else torch.zeros_like(named)
-        nav = self.words_of(named, hue)[0]
+        nav = self.words_of(named, hue, torch.zeros_like(named))[0]
         return ((nav - nav.mean(0)).square().sum(1).mean() / nav.square().sum(1).mean()).item()
 
 
 def score(model: Binder, held_out: tuple, categories: int) -> dict:
-    features, named, hue, region, boxes = held_out
+    features, named, hue, said, region, boxes = held_out
     model.eval()
     with torch.no_grad():
-        chunks = [model(features[s : s + 128], named[s : s + 128], hue[s : s + 128]) for s in range(0, len(named), 128)]
+        chunks = [
+            model(features[s : s + 128], named[s : s + 128], hue[s : s + 128], said[s : s + 128])
+            for s in range(0, len(named), 128)
+        ]
         spread = model.nav_spread(categories)
     model.train()
     pick = torch.cat(chunks).flatten(1).argmax(1)
@@ -207,9 +241,10 @@ def main() -> None:
     parser.add_argument("--offset", type=int, default=0, help="the target region this many cells beyond the box")
     parser.add_argument(
         "--relation",
-        choices=("forward", "behind"),
+        choices=("forward", "behind", "any"),
         default="forward",
-        help="move the target along +x, or away from the agent at the centre (a landmark's 'behind')",
+        help="move the target along +x, away from the agent at the centre (a landmark's 'behind'), or per sample "
+        "behind / in front of / left of / right of the box, said by a relation word ('any')",
     )
     parser.add_argument(
         "--coordinates", action="store_true", help="fusion=convfuser: the cells' coordinate channels in the fuser"
@@ -261,7 +296,9 @@ def main() -> None:
         args.colours,
     )
     options = {"coordinates": True} if args.coordinates else {}
-    model = Binder(args.fusion, args.categories, args.colours, text=args.text, **options)
+    model = Binder(
+        args.fusion, args.categories, args.colours, text=args.text, relations=args.relation == "any", **options
+    )
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, args.lr, total_steps=args.steps, pct_start=0.05)
     region_loss = RegionBCELoss(pos_weight=10.0)  # the probe's
@@ -269,13 +306,13 @@ def main() -> None:
     scored_at = {max(1, round(args.steps * k / 3)) for k in (1, 2, 3)}
     history, start = [{"step": 0, **score(model, held_out, args.categories)}], time.time()
     for step in tqdm(range(1, args.steps + 1), desc="binding"):
-        features, named, hue, region, _ = draw(
+        features, named, hue, said, region, _ = draw(
             args.batch, args.categories, args.objects, args.offset, generator, args.relation, args.colours
         )
-        logits = model(features, named, hue)
+        logits = model(features, named, hue, said)
         loss = region_loss(HeadOutput("heatmap", logits=logits), {"region_mask": region})
         if args.name_weight > 0:
-            loss = loss + args.name_weight * model.naming_loss(named, hue)
+            loss = loss + args.name_weight * model.naming_loss(named, hue, said)
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()

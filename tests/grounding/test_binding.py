@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from tests import processes
@@ -17,7 +18,7 @@ def test_each_sample_holds_distinct_boxes_and_the_region_is_the_named_box_moved_
     from binding import draw
 
     for offset in (0, 5):
-        features, named, _, region, boxes = draw(64, 8, 4, offset, torch.Generator().manual_seed(3))
+        features, named, _, _, region, boxes = draw(64, 8, 4, offset, torch.Generator().manual_seed(3))
         for n in range(64):
             present = [k for k in range(8) if features[n, k].any()]
             assert len(present) == 4 and int(named[n]) in present
@@ -43,7 +44,7 @@ def test_a_short_run_scores_the_held_out_set_before_and_after_training(tmp_path)
 def test_behind_moves_the_named_box_away_from_the_agent_at_the_centre_by_the_offset() -> None:
     from binding import GRID, draw
 
-    features, named, _, region, _ = draw(64, 8, 4, 5, torch.Generator().manual_seed(4), relation="behind")
+    features, named, _, _, region, _ = draw(64, 8, 4, 5, torch.Generator().manual_seed(4), relation="behind")
     centre = (GRID.size - 1) / 2
     for n in range(64):
         cells = (features[n, named[n]] > 0).nonzero().float()
@@ -58,7 +59,7 @@ def test_behind_moves_the_named_box_away_from_the_agent_at_the_centre_by_the_off
 def test_with_colours_the_named_box_has_a_twin_of_its_category_in_another_colour() -> None:
     from binding import draw
 
-    features, named, hue, region, boxes = draw(64, 8, 4, 0, torch.Generator().manual_seed(5), colours=6)
+    features, named, hue, _, region, boxes = draw(64, 8, 4, 0, torch.Generator().manual_seed(5), colours=6)
     assert features.shape[1] == 8 + 6
     for n in range(64):
         category, colour = features[n, named[n]] > 0, features[n, 8 + hue[n]] > 0
@@ -83,10 +84,35 @@ def test_with_the_text_encoder_the_heatmap_depends_on_the_words_alone_beside_the
 
     torch.manual_seed(0)
     model = Binder("convfuser", 8, colours=6, text="encoder").eval()
-    features, named, hue, _, _ = draw(2, 8, 4, 0, torch.Generator().manual_seed(6), colours=6)
+    features, named, hue, said, _, _ = draw(2, 8, 4, 0, torch.Generator().manual_seed(6), colours=6)
     same = features[:1].expand(2, -1, -1, -1)
     with torch.no_grad():
-        twice = model(same, named[:1].expand(2), hue[:1].expand(2))
-        other = model(same[:1], (named[:1] + 1) % 8, hue[:1])
+        twice = model(same, named[:1].expand(2), hue[:1].expand(2), said[:1].expand(2))
+        other = model(same[:1], (named[:1] + 1) % 8, hue[:1], said[:1])
     assert twice.shape == (2, 64, 64) and torch.equal(twice[0], twice[1])  # a function of the inputs
     assert not torch.allclose(twice[:1], other)  # another category word, another heatmap
+
+
+def test_any_relation_moves_the_box_by_the_offset_along_the_bearing_turned_by_the_said_word() -> None:
+    from binding import GRID, RELATION_WORDS, draw
+
+    features, named, _, said, region, _ = draw(128, 8, 4, 5, torch.Generator().manual_seed(7), relation="any")
+    assert set(said.tolist()) == set(range(len(RELATION_WORDS)))  # every word drawn
+    centre = (GRID.size - 1) / 2
+    for n in range(128):
+        cells = (features[n, named[n]] > 0).nonzero().float()
+        moved = region[n].nonzero().float()
+        assert len(moved) == len(cells)
+        move, bearing = moved.mean(0) - cells.mean(0), cells.mean(0) - centre
+        along = torch.dot(move, bearing) / bearing.norm()  # away from the agent
+        across = (bearing[0] * move[1] - bearing[1] * move[0]) / bearing.norm()  # counter-clockwise: the agent's left
+        expected = {"behind": (5, 0), "in front of": (-5, 0), "left of": (0, 5), "right of": (0, -5)}
+        assert (along.item(), across.item()) == pytest.approx(expected[RELATION_WORDS[said[n]]], abs=0.8)
+
+
+def test_the_relation_word_takes_the_place_of_to_after_the_category_words() -> None:
+    from binding import phrase_ids
+
+    ids = phrase_ids(torch.tensor([7]), torch.tensor([2]), colours=6, said=torch.tensor([3]), categories=8)
+    # go (0), the relation word (after NAV 3, 6 colours and 8 categories: 18 + 3), the (2), colour, category, [NAV]
+    assert torch.equal(ids, torch.tensor([[0, 21, 2, 6, 17, 3]]))
