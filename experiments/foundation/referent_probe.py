@@ -3,8 +3,8 @@
 The paper's decoder reads the instruction through F_NAV alone, so F_NAV must carry the named object's category and
 colour for the decoder to find it. The probe: a multinomial logistic regression on the [NAV] states of the train
 split's landmark samples, fitted to the category the instruction names first and, separately, to the colour word
-before it ("none" when the phrase names the category alone), scored on the val split's landmark samples; beside
-it the same on the mean of the LayerNormed final hidden states over the instruction's tokens and [NAV] (does the
+before it or none (the classes of ``fusion.name_referent``), scored on the val split's landmark samples; beside it
+the same on the mean of the LayerNormed final hidden states over the instruction's tokens and [NAV] (does the
 sequence say more than its [NAV] summary?) and the most common class of each label on val::
 
     python experiments/foundation/referent_probe.py RUN_DIR [RUN_DIR ...] --out experiments/foundation/runs/NAME.json
@@ -19,20 +19,11 @@ from pathlib import Path
 import torch
 
 from beacon.lit.checkpoint import load_stage2
-from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_reference
+from beacon.models.fusion.referent_namer import COLOUR_CLASSES, reference_classes
+from beacon.sim.procedural.catalogue import CATEGORIES
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the ego probe beside this script
 from nav_probe import batches_of, fit_predict, instruction_states, probe_command
-
-CATEGORY_NAMES = [category.name for category in CATEGORIES]
-COLOUR_NAMES = ["none", *COLOURS]
-
-
-def referent_labels(instruction: str) -> tuple[int, int]:
-    """(index in CATEGORY_NAMES of the category a landmark instruction names first, index in COLOUR_NAMES of the
-    colour word right before it, 0 for none)."""
-    category, colour = first_reference(instruction)
-    return CATEGORY_NAMES.index(category), COLOUR_NAMES.index(colour or "none")
 
 
 def accuracy(train_x, train_y, test_x, test_y, classes: int) -> float:
@@ -47,9 +38,9 @@ def most_common(labels: torch.Tensor) -> float:
 
 def main() -> None:
     args, train, val = probe_command(__doc__.splitlines()[0], "landmark")
-    train_labels = torch.tensor([referent_labels(sample["instruction"]) for sample in train])
-    val_labels = torch.tensor([referent_labels(sample["instruction"]) for sample in val])
-    labels = {"category": (0, len(CATEGORY_NAMES)), "colour": (1, len(COLOUR_NAMES))}
+    train_labels = torch.tensor([reference_classes(sample["instruction"]) for sample in train])
+    val_labels = torch.tensor([reference_classes(sample["instruction"]) for sample in val])
+    labels = {"category": (0, len(CATEGORIES)), "colour": (1, len(COLOUR_CLASSES))}
     result = {
         "val_landmark_samples": len(val),
         "train_landmark_samples": len(train),

@@ -1,25 +1,16 @@
-"""experiments/foundation/referent_probe.py: the named object's labels and the probe's reading of them."""
+"""experiments/foundation/referent_probe.py: the probe's reading of a label (its labels are tested in
+tests/models/test_referent_namer.py)."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-import pytest
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from referent_probe import CATEGORY_NAMES, COLOUR_NAMES, accuracy, most_common, referent_labels
-
-
-def test_the_labels_are_the_first_named_category_and_the_colour_word_before_it() -> None:
-    assert referent_labels("go behind the black chair") == (CATEGORY_NAMES.index("chair"), COLOUR_NAMES.index("black"))
-    between = referent_labels("stop between the red sofa and the white lamp")
-    assert between == (CATEGORY_NAMES.index("sofa"), COLOUR_NAMES.index("red"))
-    assert referent_labels("walk to the left of the armchair") == (CATEGORY_NAMES.index("armchair"), 0)
-    with pytest.raises(ValueError, match="no catalogue category"):
-        referent_labels("turn left and walk 2 meters")
+from referent_probe import accuracy, most_common
 
 
 def test_the_probe_reads_a_label_the_features_carry_and_not_one_they_do_not() -> None:
