@@ -30,7 +30,7 @@ from beacon.lit.checkpoint import stage2_and_split
 from beacon.metrics.evaluation import predict
 from beacon.metrics.located import located_hits
 from beacon.metrics.navigation import THRESHOLDS, per_sample
-from beacon.sim.procedural.catalogue import first_named_category
+from beacon.sim.procedural.catalogue import first_reference
 
 #: Bins of the seen-pixel count (lower edges): not seen, glimpsed, seen.
 SEEN_BINS = (0, 1, 50, 200)
@@ -41,10 +41,7 @@ DISTANCE_BINS_M = (0.0, 2.0, 3.5, 5.0, 10.0)
 def named_category(instruction: str) -> int:
     """The stored ``category`` map's number (1-based, :data:`CATEGORY_NAMES`) of the first category the
     instruction names."""
-    name = first_named_category(instruction)
-    if name is None:
-        raise ValueError(f"no catalogue category in {instruction!r}")
-    return CATEGORY_NAMES.index(name) + 1
+    return CATEGORY_NAMES.index(first_reference(instruction)[0]) + 1
 
 
 #: Samples loaded and unprojected together.

@@ -19,8 +19,7 @@ from pathlib import Path
 import torch
 
 from beacon.lit.checkpoint import load_stage2
-from beacon.models.fusion.referent_namer import COLOUR_CLASSES, reference_classes
-from beacon.sim.procedural.catalogue import CATEGORIES
+from beacon.models.fusion.referent_namer import CATEGORY_CLASSES, COLOUR_CLASSES, reference_classes
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the ego probe beside this script
 from nav_probe import batches_of, fit_predict, instruction_states, probe_command
@@ -40,7 +39,7 @@ def main() -> None:
     args, train, val = probe_command(__doc__.splitlines()[0], "landmark")
     train_labels = torch.tensor([reference_classes(sample["instruction"]) for sample in train])
     val_labels = torch.tensor([reference_classes(sample["instruction"]) for sample in val])
-    labels = {"category": (0, len(CATEGORIES)), "colour": (1, len(COLOUR_CLASSES))}
+    labels = {"category": (0, len(CATEGORY_CLASSES)), "colour": (1, len(COLOUR_CLASSES))}
     result = {
         "val_landmark_samples": len(val),
         "train_landmark_samples": len(train),

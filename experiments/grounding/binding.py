@@ -205,7 +205,8 @@ class Binder(nn.Module):
     def nav_spread(self, categories: int) -> float:
         """The share of F_NAV's energy that differs between phrases: over every (category, colour) phrase, the mean
         squared distance of F_NAV from its mean over the phrases divided by its mean squared norm (0: F_NAV says
-        nothing of the words; 1: no part common to all phrases). Call in eval mode."""
+        nothing of the words; 1: no part common to all phrases), the relation word (with ``relations``) the first of
+        RELATION_WORDS throughout. Call in eval mode."""
         hues = max(self.colours, 1)
         named = torch.arange(categories).repeat_interleave(hues)
         hue = torch.arange(hues).repeat(categories) if self.colours else torch.zeros_like(named)

@@ -7,15 +7,17 @@ from torch import nn
 
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_reference
 
+#: The category classes: the catalogue's categories in order.
+CATEGORY_CLASSES = tuple(c.name for c in CATEGORIES)
 #: The colour classes: the catalogue's colours in order, then "none" (the phrase names the category alone).
 COLOUR_CLASSES = (*COLOURS, None)
 
 
 def reference_classes(instruction: str) -> tuple[int, int]:
-    """(category index in the catalogue, colour index in COLOUR_CLASSES) of the object a landmark instruction names
-    first (:func:`~beacon.sim.procedural.catalogue.first_reference`)."""
+    """(index in CATEGORY_CLASSES, index in COLOUR_CLASSES) of the object a landmark instruction names first
+    (:func:`~beacon.sim.procedural.catalogue.first_reference`)."""
     category, colour = first_reference(instruction)
-    return [c.name for c in CATEGORIES].index(category), COLOUR_CLASSES.index(colour)
+    return CATEGORY_CLASSES.index(category), COLOUR_CLASSES.index(colour)
 
 
 class ReferentNamer(nn.Module):
@@ -25,7 +27,7 @@ class ReferentNamer(nn.Module):
     def __init__(self, nav_dim: int) -> None:
         super().__init__()
         self.norm = nn.LayerNorm(nav_dim)
-        self.category = nn.Linear(nav_dim, len(CATEGORIES))
+        self.category = nn.Linear(nav_dim, len(CATEGORY_CLASSES))
         self.colour = nn.Linear(nav_dim, len(COLOUR_CLASSES))
 
     def forward(self, nav: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
