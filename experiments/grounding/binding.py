@@ -17,6 +17,7 @@ box without reading the words gives ``hit`` about 100 / objects). Usage::
     python experiments/grounding/binding.py --fusion convfuser --colours 6 ...  # colour and category: a twin to tell
     python experiments/grounding/binding.py --fusion convfuser --colours 6 --text encoder ...  # read by a transformer
     python experiments/grounding/binding.py --fusion convfuser --offset 5 --relation any ...  # the move said by a word
+    python experiments/grounding/binding.py --fusion convfuser --widths 128 64 ...  # the decoder twice as wide
 """
 
 from __future__ import annotations
@@ -268,6 +269,14 @@ def main() -> None:
         default=0.0,
         help="add this times the cross-entropy of linear readouts of F_NAV naming the category and colour",
     )
+    parser.add_argument(
+        "--widths",
+        type=int,
+        nargs=2,
+        default=None,
+        metavar=("FUSED", "NAV"),
+        help="the paper's decoders: fused_channels and nav_channels (default: their conf file's, 64 and 32)",
+    )
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--lr", type=float, default=1e-3)
@@ -277,6 +286,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.coordinates and args.fusion != "convfuser":
         parser.error("--coordinates needs --fusion convfuser")
+    if args.widths and not args.fusion.startswith("convfuser"):
+        parser.error("--widths needs --fusion convfuser or convfuser_second")
+    if args.widths and min(args.widths) < 1:
+        parser.error("--widths must be at least 1")
     if args.name_weight < 0:
         parser.error("--name-weight must be >= 0")
     if args.steps < 1 or args.held_out < 1:
@@ -297,6 +310,8 @@ def main() -> None:
         args.colours,
     )
     options = {"coordinates": True} if args.coordinates else {}
+    if args.widths:
+        options |= {"fused_channels": args.widths[0], "nav_channels": args.widths[1]}
     model = Binder(
         args.fusion, args.categories, args.colours, text=args.text, relations=args.relation == "any", **options
     )
