@@ -9,6 +9,7 @@ import torch
 
 from beacon.geometry import BEVGrid
 from beacon.models.fusion.convfuser import ConvFuserDecoder
+from beacon.models.fusion.referent import ReferentFusion
 from beacon.models.fusion.referent_namer import COLOUR_CLASSES, reference_classes
 from beacon.models.kinds import FusionOutput, HeadOutput
 from beacon.models.loss.region_bce import RegionBCELoss
@@ -54,6 +55,31 @@ def test_naming_leaves_the_logits_as_they_are_and_reads_nav_alone() -> None:
     with torch.no_grad():
         by_hand = normed @ naming.namer.category.weight.T + naming.namer.category.bias
     torch.testing.assert_close(category, by_hand, atol=1e-5, rtol=1e-5)
+
+
+def test_the_referent_fusion_names_from_nav_alone_and_keeps_its_logits_and_referents() -> None:
+    torch.manual_seed(0)
+    shape = (8, 16, GRID.size, GRID.extent_m, GRID.cell_m)
+    plain = ReferentFusion(*shape, work_size=16, nav_guess=True).eval()
+    naming = ReferentFusion(*shape, work_size=16, nav_guess=True, name_referent=True).eval()
+    missing, unexpected = naming.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and all(key.startswith("namer.") for key in missing) and missing
+    torch.manual_seed(1)
+    bev, nav = torch.randn(2, 8, GRID.size, GRID.size), torch.randn(2, 16)
+    hidden, mask = torch.randn(2, 5, 16), torch.ones(2, 5, dtype=torch.bool)
+    with torch.no_grad():
+        out = naming(bev, nav, hidden, mask)
+        other_scene = naming(torch.randn_like(bev), nav, torch.randn_like(hidden), mask)
+        expected = plain(bev, nav, hidden, mask)
+    assert plain(bev, nav, hidden, mask).named is None
+    for got, want in ((out.logits, expected.logits), (out.referent.log_p, expected.referent.log_p)):
+        torch.testing.assert_close(got, want, rtol=0, atol=0)
+    torch.testing.assert_close(out.guess.log_p, expected.guess.log_p, rtol=0, atol=0)
+    torch.testing.assert_close(other_scene.named[1], out.named[1])  # [NAV] alone
+    normed = (nav - nav.mean(-1, keepdim=True)) / torch.sqrt(nav.var(-1, unbiased=False, keepdim=True) + 1e-5)
+    with torch.no_grad():
+        by_hand = normed @ naming.namer.colour.weight.T + naming.namer.colour.bias
+    torch.testing.assert_close(out.named[1], by_hand, atol=1e-5, rtol=1e-5)
 
 
 def test_region_bce_adds_the_naming_cross_entropy_over_the_landmark_samples_alone() -> None:

@@ -11,3 +11,4 @@ dilations: [1, 2, 4, 1]
 match_scale: null         # the referent match's logit scale; null: 1/sqrt(channels). 8 learns faster in the probe
 nav_guess: false          # a guess of the target's cell read off [NAV] (see guess_from), drawn as one more referent
 guess_from: nav           # what the guess reads: nav, or nav_and_tokens (and the mean of the instruction's token states)
+name_referent: false      # [NAV] names the first referred object's words, for loss.naming_weight only

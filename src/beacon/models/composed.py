@@ -159,7 +159,7 @@ def check_composition(model_cfg: DictConfig) -> None:
     names = fusion is not None and model_cfg.fusion.get("name_referent", False)
     if float(model_cfg.loss.get("naming_weight", 0.0)) > 0 and not names:
         raise CompositionError(
-            "loss.naming_weight > 0 needs a fusion that names the referent from [NAV]: convfuser with "
+            "loss.naming_weight > 0 needs a fusion that names the referent from [NAV]: convfuser or referent with "
             "model.fusion.name_referent=true, under a head that takes a fusion"
         )
 

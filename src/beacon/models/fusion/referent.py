@@ -22,6 +22,11 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
    words fix (the ego family; for the others it can only learn a prior);
 5. [cell features, coordinates, referent channels, NAV→BEV map] → 3×3 convolutions with ``dilations`` (the first
    FiLM-modulated by [NAV]) → 1×1 → logits, upsampled bilinearly to G.
+
+With ``name_referent`` (a training aid that leaves the logits as they are, as the paper's decoder's): linear maps of
+the LayerNormed [NAV] state to the catalogue's categories and colours (``FusionOutput.named``) for
+``loss.naming_weight``, so that [NAV] — which sets the pooling queries, the FiLM and the guess — keeps the words
+of the object the instruction names.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ from torch import nn
 from beacon.geometry import BEVGrid
 from beacon.models.fusion.cell_coordinates import cell_centres, coordinate_channels
 from beacon.models.fusion.nav_to_bev import NavToBEV
+from beacon.models.fusion.referent_namer import ReferentNamer
 from beacon.models.fusion.token_mean import token_mean
 from beacon.models.kinds import FusionOutput, Referent
 from beacon.registry import register
@@ -69,6 +75,7 @@ class ReferentFusion(nn.Module):
         match_scale: float | None = None,
         nav_guess: bool = False,
         guess_from: str = "nav",
+        name_referent: bool = False,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -97,6 +104,7 @@ class ReferentFusion(nn.Module):
         self.nav_to_bev = NavToBEV(nav_dim, work_size, nav_channels, nav_start_size)
         guess_inputs = nav_dim * (1 + (guess_from == "nav_and_tokens"))
         self.guess = nn.Linear(guess_inputs, work_size * work_size) if nav_guess else None
+        self.namer = ReferentNamer(nav_dim) if name_referent else None
         width = channels + 5 + REFERENT_CHANNELS * (referents + bool(nav_guess)) + nav_channels
         self.film = nn.Linear(nav_dim, 2 * channels)
         self.layers = nn.ModuleList()
@@ -173,4 +181,5 @@ class ReferentFusion(nn.Module):
         logits = self.out(x)
         if self.work_size != self.grid_size:
             logits = nn.functional.interpolate(logits, size=self.grid_size, mode="bilinear", align_corners=False)
-        return FusionOutput(logits[:, 0], Referent(log_p, self.centres), guess)
+        named = None if self.namer is None else self.namer(nav)
+        return FusionOutput(logits[:, 0], Referent(log_p, self.centres), guess, named)
