@@ -125,7 +125,8 @@ def test_widths_set_the_paper_decoders_fused_and_nav_channels_and_are_refused_fo
     assert model.fusion.fuser[0].out_channels == 128 and model.fusion.decoder[-1].in_channels == 128
     assert model.fusion.fuser[0].in_channels == 32 + 64  # the stem's 32 BEV channels beside a 64-channel NAV map
     out = tmp_path / "wide.json"
-    command = [sys.executable, str(BINDING), "--widths", "96", "48", "--steps", "1", "--held-out", "8", "--out", str(out)]
+    command = [sys.executable, str(BINDING), "--widths", "96", "48", "--steps", "1", "--held-out", "8"]
+    command += ["--out", str(out)]
     assert processes.run(command).returncode == 0
     assert json.loads(out.read_text())["args"]["widths"] == [96, 48]
     refused = processes.run([sys.executable, str(BINDING), "--fusion", "referent", "--widths", "96", "48"])
