@@ -350,33 +350,29 @@ def test_the_nav_guess_reaches_the_loss_through_the_head_on_a_real_batch(
         build_model(compose([f"experiment={experiment}", "model.loss.guess_weight=1.0"]).model, GRID)
 
 
-def test_the_naming_of_the_referent_reaches_the_loss_through_the_head_on_a_real_batch(tiny_train) -> None:
+@pytest.mark.parametrize(
+    ("experiment", "terms_expected", "output_layer"),
+    [
+        ("full", {"region", "naming"}, lambda fusion: fusion.decoder[-1]),
+        ("full_guess", {"region", "referent", "guess", "naming"}, lambda fusion: fusion.out),
+    ],
+)
+def test_the_naming_of_the_referent_reaches_the_loss_through_the_head_on_a_real_batch(
+    tiny_train, experiment: str, terms_expected: set, output_layer
+) -> None:
     torch.manual_seed(0)
-    cfg = compose(["experiment=full", "model.fusion.name_referent=true", "model.loss.naming_weight=1.0"])
-    model = build_model(cfg.model, GRID)
-    landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:3]
-    real_batch = collate([tiny_train[k] for k in landmarks])
-    output = model(real_batch)
-    terms = model.loss.terms(output.head, real_batch)
-    assert set(terms) == {"region", "naming"} and terms["naming"] > 0  # two cross-entropies, each positive
-    terms["naming"].backward()
-    assert model.head.fusion.namer.category.weight.grad.abs().sum() > 0
-    assert model.head.fusion.decoder[-1].weight.grad is None  # the paper's decoder does not read the naming
-    with pytest.raises(CompositionError, match="name_referent"):
-        build_model(compose(["experiment=full", "model.loss.naming_weight=1.0"]).model, GRID)
-
-
-def test_the_referent_fusion_names_the_referent_for_the_loss_beside_its_guess_on_a_real_batch(tiny_train) -> None:
-    torch.manual_seed(0)
-    cfg = compose(["experiment=full_guess", "model.fusion.name_referent=true", "model.loss.naming_weight=1.0"])
+    cfg = compose([f"experiment={experiment}", "model.fusion.name_referent=true", "model.loss.naming_weight=1.0"])
     model = build_model(cfg.model, GRID)
     landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:3]
     real_batch = collate([tiny_train[k] for k in landmarks])
     terms = model.loss.terms(model(real_batch).head, real_batch)
-    assert {"region", "guess", "naming"} <= set(terms) and terms["naming"] > 0
+    assert set(terms) == terms_expected and terms["naming"] > 0  # two cross-entropies, each positive
     terms["naming"].backward()
-    assert model.head.fusion.namer.colour.weight.grad.abs().sum() > 0
-    assert model.head.fusion.out.weight.grad is None  # the logits do not read the naming
+    namer = model.head.fusion.namer
+    assert namer.category.weight.grad.abs().sum() > 0 and namer.colour.weight.grad.abs().sum() > 0
+    assert output_layer(model.head.fusion).weight.grad is None  # the logits do not read the naming
+    with pytest.raises(CompositionError, match="name_referent"):
+        build_model(compose([f"experiment={experiment}", "model.loss.naming_weight=1.0"]).model, GRID)
 
 
 def test_under_bf16_autocast_the_decoder_runs_in_bf16_and_the_cell_distributions_and_losses_in_float32(

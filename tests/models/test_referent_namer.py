@@ -33,10 +33,19 @@ def test_the_first_reference_is_the_first_named_category_and_the_colour_word_bef
     assert COLOUR_CLASSES[-1] is None and len(COLOUR_CLASSES) == len(COLOURS) + 1
 
 
-def test_naming_leaves_the_logits_as_they_are_and_reads_nav_alone() -> None:
+#: The fusions that take ``name_referent``, built small; the referent fusion with its guess, to check it is kept.
+NAMING_FUSIONS = {
+    "convfuser": lambda **kw: ConvFuserDecoder(8, 16, GRID.size, **kw),
+    "referent": lambda **kw: ReferentFusion(
+        8, 16, GRID.size, GRID.extent_m, GRID.cell_m, work_size=16, nav_guess=True, **kw
+    ),
+}
+
+
+@pytest.mark.parametrize("fusion", sorted(NAMING_FUSIONS))
+def test_naming_leaves_the_fusions_outputs_as_they_are_and_reads_nav_alone(fusion: str) -> None:
     torch.manual_seed(0)
-    plain = ConvFuserDecoder(8, 16, GRID.size).eval()
-    naming = ConvFuserDecoder(8, 16, GRID.size, name_referent=True).eval()
+    plain, naming = NAMING_FUSIONS[fusion]().eval(), NAMING_FUSIONS[fusion](name_referent=True).eval()
     missing, unexpected = naming.load_state_dict(plain.state_dict(), strict=False)
     assert not unexpected and all(key.startswith("namer.") for key in missing) and missing
     torch.manual_seed(1)
@@ -46,40 +55,24 @@ def test_naming_leaves_the_logits_as_they_are_and_reads_nav_alone() -> None:
         out = naming(bev, nav, hidden, mask)
         other_scene = naming(torch.randn_like(bev), nav, torch.randn_like(hidden), mask)
         expected = plain(bev, nav, hidden, mask)
-    assert isinstance(out, FusionOutput) and out.referent is None and out.guess is None
-    torch.testing.assert_close(out.logits, expected, rtol=0, atol=0)  # the paper's forward, unchanged
+    assert isinstance(out, FusionOutput)
+    if fusion == "convfuser":  # the paper's decoder returns bare logits without its training aids
+        expected = FusionOutput(expected)
+    assert expected.named is None
+    pairs = [(out.logits, expected.logits)]
+    for got, want in ((out.referent, expected.referent), (out.guess, expected.guess)):
+        assert (got is None) == (want is None)
+        pairs += [] if want is None else [(got.log_p, want.log_p)]
+    for got, want in pairs:  # the forward and what it locates, unchanged bit for bit
+        torch.testing.assert_close(got, want, rtol=0, atol=0)
     category, colour = out.named
     assert category.shape == (2, len(CATEGORIES)) and colour.shape == (2, len(COLOURS) + 1)
-    torch.testing.assert_close(other_scene.named[0], category)  # [NAV] alone
     normed = (nav - nav.mean(-1, keepdim=True)) / torch.sqrt(nav.var(-1, unbiased=False, keepdim=True) + 1e-5)
-    with torch.no_grad():
-        by_hand = normed @ naming.namer.category.weight.T + naming.namer.category.bias
-    torch.testing.assert_close(category, by_hand, atol=1e-5, rtol=1e-5)
-
-
-def test_the_referent_fusion_names_from_nav_alone_and_keeps_its_logits_and_referents() -> None:
-    torch.manual_seed(0)
-    shape = (8, 16, GRID.size, GRID.extent_m, GRID.cell_m)
-    plain = ReferentFusion(*shape, work_size=16, nav_guess=True).eval()
-    naming = ReferentFusion(*shape, work_size=16, nav_guess=True, name_referent=True).eval()
-    missing, unexpected = naming.load_state_dict(plain.state_dict(), strict=False)
-    assert not unexpected and all(key.startswith("namer.") for key in missing) and missing
-    torch.manual_seed(1)
-    bev, nav = torch.randn(2, 8, GRID.size, GRID.size), torch.randn(2, 16)
-    hidden, mask = torch.randn(2, 5, 16), torch.ones(2, 5, dtype=torch.bool)
-    with torch.no_grad():
-        out = naming(bev, nav, hidden, mask)
-        other_scene = naming(torch.randn_like(bev), nav, torch.randn_like(hidden), mask)
-        expected = plain(bev, nav, hidden, mask)
-    assert plain(bev, nav, hidden, mask).named is None
-    for got, want in ((out.logits, expected.logits), (out.referent.log_p, expected.referent.log_p)):
-        torch.testing.assert_close(got, want, rtol=0, atol=0)
-    torch.testing.assert_close(out.guess.log_p, expected.guess.log_p, rtol=0, atol=0)
-    torch.testing.assert_close(other_scene.named[1], out.named[1])  # [NAV] alone
-    normed = (nav - nav.mean(-1, keepdim=True)) / torch.sqrt(nav.var(-1, unbiased=False, keepdim=True) + 1e-5)
-    with torch.no_grad():
-        by_hand = normed @ naming.namer.colour.weight.T + naming.namer.colour.bias
-    torch.testing.assert_close(out.named[1], by_hand, atol=1e-5, rtol=1e-5)
+    for k, readout in enumerate((naming.namer.category, naming.namer.colour)):
+        torch.testing.assert_close(other_scene.named[k], out.named[k])  # [NAV] alone
+        with torch.no_grad():
+            by_hand = normed @ readout.weight.T + readout.bias
+        torch.testing.assert_close(out.named[k], by_hand, atol=1e-5, rtol=1e-5)
 
 
 def test_region_bce_adds_the_naming_cross_entropy_over_the_landmark_samples_alone() -> None:
