@@ -53,7 +53,8 @@ GUESS_INPUTS = ("nav", "nav_and_tokens")
 class ReferentFusion(nn.Module):
     """bev (B, C, G, G), nav (B, D), hidden (B, T, D), hidden_mask (B, T) bool (instruction tokens and [NAV])
     -> :class:`FusionOutput` (logits (B, G, G), the :class:`Referent` distributions, which ``loss.referent_weight``
-    can supervise, and with ``nav_guess`` the guess (B, 1, S²) that ``loss.guess_weight`` can). ``locate`` returns
+    can supervise, with ``nav_guess`` the guess (B, 1, S²) that ``loss.guess_weight`` can, and with ``name_referent``
+    the named logits for ``loss.naming_weight``). ``locate`` returns
     the referent distributions and positions. See the module docstring."""
 
     #: It always returns where it locates the named objects (``loss.referent_weight`` may supervise them).
