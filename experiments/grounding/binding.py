@@ -235,6 +235,12 @@ def score(model: Binder, held_out: tuple, categories: int) -> dict:
     }
 
 
+def fusion_options(coordinates: bool, widths: list[int] | None) -> dict:
+    """The paper's decoders' options from ``--coordinates`` and ``--widths FUSED NAV`` (none: the conf file's)."""
+    options = {"coordinates": True} if coordinates else {}
+    return options | ({"fused_channels": widths[0], "nav_channels": widths[1]} if widths else {})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--fusion", choices=sorted(FUSIONS), default="convfuser")
@@ -309,9 +315,7 @@ def main() -> None:
         args.relation,
         args.colours,
     )
-    options = {"coordinates": True} if args.coordinates else {}
-    if args.widths:
-        options |= {"fused_channels": args.widths[0], "nav_channels": args.widths[1]}
+    options = fusion_options(args.coordinates, args.widths)
     model = Binder(
         args.fusion, args.categories, args.colours, text=args.text, relations=args.relation == "any", **options
     )

@@ -119,15 +119,14 @@ def test_the_relation_word_takes_the_place_of_to_after_the_category_words() -> N
 
 
 def test_widths_set_the_paper_decoders_fused_and_nav_channels_and_are_refused_for_other_fusions(tmp_path) -> None:
-    from binding import Binder
+    from binding import Binder, fusion_options
 
-    model = Binder("convfuser", 8, fused_channels=128, nav_channels=64)
+    model = Binder("convfuser", 8, **fusion_options(False, [128, 64]))
     assert model.fusion.fuser[0].out_channels == 128 and model.fusion.decoder[-1].in_channels == 128
     assert model.fusion.fuser[0].in_channels == 32 + 64  # the stem's 32 BEV channels beside a 64-channel NAV map
-    out = tmp_path / "wide.json"
+    default = Binder("convfuser", 8, **fusion_options(False, None))
+    assert default.fusion.fuser[0].out_channels == 64 and default.fusion.fuser[0].in_channels == 32 + 32
     command = [sys.executable, str(BINDING), "--widths", "96", "48", "--steps", "1", "--held-out", "8"]
-    command += ["--out", str(out)]
-    assert processes.run(command).returncode == 0
-    assert json.loads(out.read_text())["args"]["widths"] == [96, 48]
+    assert processes.run([*command, "--out", str(tmp_path / "wide.json")]).returncode == 0
     refused = processes.run([sys.executable, str(BINDING), "--fusion", "referent", "--widths", "96", "48"])
     assert refused.returncode == 2 and "--widths needs --fusion convfuser" in refused.stderr
