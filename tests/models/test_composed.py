@@ -375,6 +375,24 @@ def test_the_naming_of_the_referent_reaches_the_loss_through_the_head_on_a_real_
         build_model(compose([f"experiment={experiment}", "model.loss.naming_weight=1.0"]).model, GRID)
 
 
+def test_the_offset_from_the_referent_reaches_the_loss_through_the_head_on_a_real_batch(tiny_train) -> None:
+    torch.manual_seed(0)
+    cfg = compose(["experiment=full_guess", "model.fusion.offset_guess=true", "model.loss.offset_weight=1.0"])
+    model = build_model(cfg.model, GRID)
+    landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:3]
+    real_batch = collate([tiny_train[k] for k in landmarks])
+    output = model(real_batch).head
+    terms = model.loss.terms(output, real_batch)
+    assert set(terms) == {"region", "referent", "guess", "offset"} and terms["offset"] > 0
+    assert output.offset.shape == (3, 2)
+    terms["offset"].backward()
+    assert model.head.fusion.offset.weight.grad.abs().sum() > 0
+    with pytest.raises(CompositionError, match="offset_guess"):
+        build_model(compose(["experiment=full_guess", "model.loss.offset_weight=1.0"]).model, GRID)
+    with pytest.raises(CompositionError, match="offset_guess"):  # the paper's decoder has no offset to read
+        build_model(compose(["experiment=full", "model.loss.offset_weight=1.0"]).model, GRID)
+
+
 def test_under_bf16_autocast_the_decoder_runs_in_bf16_and_the_cell_distributions_and_losses_in_float32(
     tiny_train,
 ) -> None:

@@ -11,3 +11,6 @@ guess_weight: 0.0
 # Beyond the paper, off: > 0 adds that times the cross-entropy naming the first referred object's category and colour
 # from [NAV] on the landmark samples (needs model.fusion.name_referent).
 naming_weight: 0.0
+# Beyond the paper, off: > 0 adds that times the smooth-L1 of the fusion's offset of the target from the first
+# referred object, in its agent→object frame (needs model.fusion.offset_guess; src/beacon/models/loss/referent_offset.py).
+offset_weight: 0.0

@@ -162,6 +162,12 @@ def check_composition(model_cfg: DictConfig) -> None:
             "loss.naming_weight > 0 needs a fusion that names the referent from [NAV]: convfuser or referent with "
             "model.fusion.name_referent=true, under a head that takes a fusion"
         )
+    offsets = fusion is not None and model_cfg.fusion.get("offset_guess", False)
+    if float(model_cfg.loss.get("offset_weight", 0.0)) > 0 and not offsets:
+        raise CompositionError(
+            "loss.offset_weight > 0 needs a fusion that reads the target's offset from the referent: referent with "
+            "model.fusion.offset_guess=true, under a head that takes a fusion"
+        )
 
 
 def grid_context(grid: BEVGrid) -> dict[str, Any]:

@@ -107,12 +107,14 @@ class FusionOutput:
     """A fusion's logits (B, G, G) with what it located on the way, for losses that supervise it: ``referent``, the
     named objects; ``guess``, where the target itself is, read off [NAV] alone (a one-slot :class:`Referent`);
     ``named``, the first named object's category (B, K) and colour (B, C + 1, the last for none) logits read off
-    [NAV] alone."""
+    [NAV] alone; ``offset``, the target's offset (B, 2) metres along and across the agent→first-referent direction,
+    read off [NAV] alone."""
 
     logits: torch.Tensor
     referent: Referent | None = None
     guess: Referent | None = None
     named: tuple[torch.Tensor, torch.Tensor] | None = None
+    offset: torch.Tensor | None = None
 
 
 @runtime_checkable
@@ -131,7 +133,7 @@ class HeadOutput:
     """What a head predicts: a heatmap (``logits`` (B, G, G)) or a point (``xy`` (B, 2) agent-frame metres);
     ``referent`` when the fusion located the referred objects and ``guess`` (log_p (B, 1, S²)) when it guessed the
     target from [NAV], each a :class:`Referent` as in :class:`FusionOutput`; ``named`` when it named the referent
-    from [NAV] (:class:`FusionOutput`'s)."""
+    and ``offset`` when it read the target's offset from the referent off [NAV] (:class:`FusionOutput`'s)."""
 
     kind: str
     logits: torch.Tensor | None = None
@@ -139,6 +141,7 @@ class HeadOutput:
     referent: Referent | None = None
     guess: Referent | None = None
     named: tuple[torch.Tensor, torch.Tensor] | None = None
+    offset: torch.Tensor | None = None
 
     def probability(self) -> torch.Tensor | None:
         """The affordance heatmap σ(logits) (B, G, G) in float32; None for a point head."""

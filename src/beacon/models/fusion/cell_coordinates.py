@@ -23,3 +23,10 @@ def cell_centres(grid: BEVGrid, size: int) -> torch.Tensor:
     """(size², 2): the agent-frame centres in metres of ``grid``'s cells pooled to ``size`` a side, row-major (the
     cells a :class:`~beacon.models.kinds.Referent` distribution is over)."""
     return (coordinate_channels(grid, size)[:2] * grid.extent_m).flatten(1).T.contiguous()
+
+
+def referent_frame(origin: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """origin (..., 2) agent-frame metres -> the unit vectors (..., 2) along the agent→origin direction and across
+    it (along rotated 90° counter-clockwise): the frame in which a relation to a referent is a fixed offset."""
+    along = origin / torch.linalg.vector_norm(origin, dim=-1, keepdim=True).clamp_min(1e-3)
+    return along, torch.stack([-along[..., 1], along[..., 0]], dim=-1)

@@ -20,6 +20,11 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
    (``"nav_and_tokens"``), and a softmax over the cells (``FusionOutput.guess``, which ``loss.guess_weight``
    supervises with every sample's target), drawn as one more referent's channels — a direct path for targets the
    words fix (the ego family; for the others it can only learn a prior);
+4b. with ``offset_guess``: the same direct path in the first referent's frame, for targets the words fix about an
+   object (the landmark family): an offset (along, across the agent→μ_1 direction, metres) read off the LayerNormed
+   [NAV] by a linear map (``FusionOutput.offset``, which ``loss.offset_weight`` supervises with the target's offset
+   from the first referred object), placed at μ_1 as a Gaussian over the cells (σ ``offset_sigma_m``) and drawn as
+   one more referent's channels;
 5. [cell features, coordinates, referent channels, NAV→BEV map] → 3×3 convolutions with ``dilations`` (the first
    FiLM-modulated by [NAV]) → 1×1 → logits, upsampled bilinearly to G.
 
@@ -35,7 +40,7 @@ import torch
 from torch import nn
 
 from beacon.geometry import BEVGrid
-from beacon.models.fusion.cell_coordinates import cell_centres, coordinate_channels
+from beacon.models.fusion.cell_coordinates import cell_centres, coordinate_channels, referent_frame
 from beacon.models.fusion.nav_to_bev import NavToBEV
 from beacon.models.fusion.referent_namer import ReferentNamer
 from beacon.models.fusion.token_mean import token_mean
@@ -54,8 +59,8 @@ class ReferentFusion(nn.Module):
     """bev (B, C, G, G), nav (B, D), hidden (B, T, D), hidden_mask (B, T) bool (instruction tokens and [NAV])
     -> :class:`FusionOutput` (logits (B, G, G), the :class:`Referent` distributions, which ``loss.referent_weight``
     can supervise, with ``nav_guess`` the guess (B, 1, S²) that ``loss.guess_weight`` can, and with ``name_referent``
-    the named logits for ``loss.naming_weight``). ``locate`` returns
-    the referent distributions and positions. See the module docstring."""
+    the named logits for ``loss.naming_weight``, with ``offset_guess`` the offset (B, 2) for ``loss.offset_weight``).
+    ``locate`` returns the referent distributions and positions. See the module docstring."""
 
     #: It always returns where it locates the named objects (``loss.referent_weight`` may supervise them).
     locates_referents = True
@@ -77,6 +82,8 @@ class ReferentFusion(nn.Module):
         nav_guess: bool = False,
         guess_from: str = "nav",
         name_referent: bool = False,
+        offset_guess: bool = False,
+        offset_sigma_m: float = 0.5,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -92,7 +99,9 @@ class ReferentFusion(nn.Module):
             raise ValueError(f"guess_from must be one of {GUESS_INPUTS}, got {guess_from!r}")
         if guess_from != "nav" and not nav_guess:
             raise ValueError(f"guess_from={guess_from!r} needs nav_guess=true: there is no guess to read it")
-        self.guess_from = guess_from
+        if offset_sigma_m <= 0:
+            raise ValueError(f"offset_sigma_m must be > 0, got {offset_sigma_m}")
+        self.guess_from, self.offset_sigma_m = guess_from, float(offset_sigma_m)
         coords = coordinate_channels(grid, work_size)
         self.register_buffer("coords", coords, persistent=False)
         self.register_buffer("centres", cell_centres(grid, work_size), persistent=False)
@@ -106,7 +115,9 @@ class ReferentFusion(nn.Module):
         guess_inputs = nav_dim * (1 + (guess_from == "nav_and_tokens"))
         self.guess = nn.Linear(guess_inputs, work_size * work_size) if nav_guess else None
         self.namer = ReferentNamer(nav_dim) if name_referent else None
-        width = channels + 5 + REFERENT_CHANNELS * (referents + bool(nav_guess)) + nav_channels
+        self.offset = nn.Linear(nav_dim, 2) if offset_guess else None
+        drawn = referents + bool(nav_guess) + bool(offset_guess)
+        width = channels + 5 + REFERENT_CHANNELS * drawn + nav_channels
         self.film = nn.Linear(nav_dim, 2 * channels)
         self.layers = nn.ModuleList()
         for dilation in dilations:
@@ -142,13 +153,21 @@ class ReferentFusion(nn.Module):
         """p (B, R, S²) distributions over the working cells -> their mean positions (B, R, 2) metres."""
         return p @ self.centres.to(p.dtype)
 
+    def place_offset(self, offset: torch.Tensor, mu: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """offset (B, 2) metres along / across the agent→mu direction, mu (B, 2) -> the placed point's Gaussian over
+        the working cells p (B, 1, S²) (σ ``offset_sigma_m``) and the point (B, 1, 2) metres."""
+        along_dir, across_dir = referent_frame(mu)
+        point = mu + offset[:, :1] * along_dir + offset[:, 1:] * across_dir
+        squared = ((self.centres.to(point.dtype)[None] - point[:, None]) ** 2).sum(-1)  # (B, S²)
+        p = torch.softmax(-squared / (2 * self.offset_sigma_m**2), dim=-1)
+        return p[:, None], point[:, None]
+
     def referent_channels(self, p: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
         """p (B, R, S²), mu (B, R, 2) -> (B, 4·R, S, S): per referent p / max p, the offset from mu along and
         across the agent→mu direction, and its length, in units of the grid extent."""
         batch, size = p.shape[0], self.work_size
         peak = p / p.amax(dim=-1, keepdim=True).clamp_min(1e-12)
-        along_dir = mu / torch.linalg.vector_norm(mu, dim=-1, keepdim=True).clamp_min(1e-3)  # (B, R, 2)
-        across_dir = torch.stack([-along_dir[..., 1], along_dir[..., 0]], dim=-1)
+        along_dir, across_dir = referent_frame(mu)  # (B, R, 2) each
         offset = self.centres.to(mu.dtype)[None, None] - mu[:, :, None]  # (B, R, S², 2)
         along = (offset * along_dir[:, :, None]).sum(-1) / self.extent
         across = (offset * across_dir[:, :, None]).sum(-1) / self.extent
@@ -172,6 +191,10 @@ class ReferentFusion(nn.Module):
             guess = Referent(torch.log_softmax(self.guess(read).float(), dim=-1)[:, None], self.centres)
             p_guess = guess.log_p.exp()
             drawn.append(self.referent_channels(p_guess, self.mean_position(p_guess)))
+        offset = None
+        if self.offset is not None:
+            offset = self.offset(nav_normed).float()
+            drawn.append(self.referent_channels(*self.place_offset(offset, mu[:, 0])))
         x = torch.cat([*drawn, self.nav_to_bev(nav)], dim=1)
         scale, shift = self.film(nav_normed).chunk(2, dim=-1)
         for k, layer in enumerate(self.layers):
@@ -183,4 +206,4 @@ class ReferentFusion(nn.Module):
         if self.work_size != self.grid_size:
             logits = nn.functional.interpolate(logits, size=self.grid_size, mode="bilinear", align_corners=False)
         named = None if self.namer is None else self.namer(nav)
-        return FusionOutput(logits[:, 0], Referent(log_p, self.centres), guess, named)
+        return FusionOutput(logits[:, 0], Referent(log_p, self.centres), guess, named, offset)

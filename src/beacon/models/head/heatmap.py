@@ -33,7 +33,12 @@ class HeatmapHead(nn.Module):
         fused = self.fusion(bev, nav, hidden, hidden_mask)
         if isinstance(fused, FusionOutput):
             return HeadOutput(
-                "heatmap", logits=fused.logits, referent=fused.referent, guess=fused.guess, named=fused.named
+                "heatmap",
+                logits=fused.logits,
+                referent=fused.referent,
+                guess=fused.guess,
+                named=fused.named,
+                offset=fused.offset,
             )
         return HeadOutput("heatmap", logits=fused)
 

@@ -1,6 +1,7 @@
 """``loss=region_bce``: BCE of every BEV cell against the geodesic target region (paper §IV-D), plus, beyond the
 paper and off by default, the referent supervision of :mod:`beacon.models.loss.referent_cross_entropy`, the same
-cross-entropy for the fusion's guess of the target, and a cross-entropy naming the referred object from [NAV]."""
+cross-entropy for the fusion's guess of the target, a cross-entropy naming the referred object from [NAV], and the
+target's offset from the referred object (:mod:`beacon.models.loss.referent_offset`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from torch import nn
 from beacon.models.fusion.referent_namer import reference_classes
 from beacon.models.kinds import HeadOutput
 from beacon.models.loss.referent_cross_entropy import referent_loss
+from beacon.models.loss.referent_offset import offset_loss
 from beacon.models.loss.terms import TermsLoss
 from beacon.registry import register
 
@@ -23,7 +25,9 @@ class RegionBCELoss(TermsLoss):
     (``fusion.nav_guess``) against ``target_xy``, on every sample of every family inside the grid; ``naming_weight``
     > 0 adds that times the cross-entropy of the fusion's naming of the first referred object from [NAV]
     (``fusion.name_referent``) against the category and the colour word of the landmark instructions (the sum of
-    the two, averaged over the batch's landmark samples; 0 in a batch without one)."""
+    the two, averaged over the batch's landmark samples; 0 in a batch without one); ``offset_weight`` > 0 adds that
+    times the smooth-L1 of the fusion's offset of the target from the first referent (``fusion.offset_guess``)
+    against the true one, on the samples with a referred object in the grid."""
 
     requires = "heatmap"
 
@@ -35,20 +39,27 @@ class RegionBCELoss(TermsLoss):
         grid_extent_m: float = 6.4,
         guess_weight: float = 0.0,
         naming_weight: float = 0.0,
+        offset_weight: float = 0.0,
     ) -> None:
         super().__init__()
-        if referent_weight < 0 or guess_weight < 0 or naming_weight < 0 or referent_sigma_m <= 0:
+        weights = dict(
+            referent_weight=referent_weight,
+            guess_weight=guess_weight,
+            naming_weight=naming_weight,
+            offset_weight=offset_weight,
+        )
+        if min(weights.values()) < 0 or referent_sigma_m <= 0:
             raise ValueError(
-                "need referent_weight >= 0, guess_weight >= 0, naming_weight >= 0 and referent_sigma_m > 0, got "
-                f"{referent_weight}, {guess_weight}, {naming_weight}, {referent_sigma_m}"
+                f"need every loss weight >= 0 and referent_sigma_m > 0, got {weights}, referent_sigma_m "
+                f"{referent_sigma_m}"
             )
         self.pos_weight, self.referent_weight, self.guess_weight = pos_weight, referent_weight, guess_weight
-        self.naming_weight = naming_weight
+        self.naming_weight, self.offset_weight = naming_weight, offset_weight
         self.referent_sigma_m, self.grid_extent_m = referent_sigma_m, grid_extent_m
 
     def terms(self, output: HeadOutput, batch: dict) -> dict[str, torch.Tensor]:
-        """{"region": the BCE} and, when their weights are > 0, "referent", "guess" and "naming", each times its
-        weight."""
+        """{"region": the BCE} and, when their weights are > 0, "referent", "guess", "naming" and "offset", each times
+        its weight."""
         if output.kind != "heatmap":
             raise ValueError(f"loss=region_bce needs a heatmap head, got a {output.kind} head; use loss=point")
         logits = output.logits.float()  # the loss in float32 under autocast too
@@ -79,6 +90,15 @@ class RegionBCELoss(TermsLoss):
                     "loss.naming_weight > 0 needs a fusion that names the referent (model.fusion.name_referent=true)"
                 )
             terms["naming"] = self.naming_weight * naming_loss(output.named, batch)
+        if self.offset_weight > 0:
+            if output.offset is None:
+                raise ValueError(
+                    "loss.offset_weight > 0 needs a fusion that reads the target's offset from the referent "
+                    "(model/fusion=referent with model.fusion.offset_guess=true)"
+                )
+            referred = batch.get("referred_xy") or [None] * len(target)
+            extra = offset_loss(output.offset, referred, batch["target_xy"], self.grid_extent_m)
+            terms["offset"] = self.offset_weight * extra
         return terms
 
 
