@@ -261,6 +261,18 @@ def test_full_guess_image_foundation_is_full_guess_with_the_shipped_encoder_on_t
     assert image.data == guess.data and image.train_images == guess.train_images and image.trainer == guess.trainer
 
 
+def test_full_offset_image_foundation_is_full_guess_image_foundation_with_the_offset_from_the_referent() -> None:
+    guess, offset = (
+        compose(["experiment=full_guess_image_foundation"]),
+        compose(["experiment=full_offset_image_foundation"]),
+    )
+    assert offset.model.fusion.offset_guess and offset.model.loss.offset_weight == 1.0
+    offset.model.fusion.offset_guess, offset.model.loss.offset_weight = False, 0.0
+    assert offset.model == guess.model and offset.optim == guess.optim and offset.data == guess.data
+    assert offset.experiment_name == "full_offset_image_foundation"
+    assert build_model(compose(["experiment=full_offset_image_foundation"]).model, GRID).head.fusion.offset is not None
+
+
 def test_full_image_foundation_is_full_with_the_shipped_frozen_image_encoder_only() -> None:
     from safetensors.torch import load_file
 
