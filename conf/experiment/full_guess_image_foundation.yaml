@@ -2,10 +2,10 @@
 # Beyond the paper: experiment=full_guess with the tiny foundation's frozen image encoder (model/image_branch=timm,
 # src/beacon/zoo/tiny-image-encoder/, as in experiment=full_image_foundation) in place of the tiny CNN and its lifted
 # pixel colours, on twice full_guess's Stage-2 steps (2400 × 16: Stage 1 + Stage 2 took 46.5 minutes alone on the
-# two CPU cores of one session). The model that meets most of issue 21's targets; experiments/foundation/README.md
-# has its numbers and that timing (question 18). It is built on full_referent, not on full_guess, because
-# full_guess's tiny-CNN option raw_colour cannot be removed in a config file; the rest of full_guess is repeated
-# below (tests/models/test_composed.py checks that the two agree).
+# two CPU cores of one session); with the offset from the found object it is experiment=full_offset_image_foundation.
+# experiments/foundation/README.md has its numbers and that timing (question 18). It is built on full_referent, not
+# on full_guess, because full_guess's tiny-CNN option raw_colour cannot be removed in a config file; the rest of
+# full_guess is repeated below (tests/models/test_composed.py checks that the two agree).
 defaults:
   - full_referent
   - override /model/image_branch: timm
