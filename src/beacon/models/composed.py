@@ -122,6 +122,15 @@ def refuse_unknown_options(model_cfg: DictConfig) -> None:
             )
 
 
+#: Loss weights whose term reads what a fusion option adds: (weight, the option, what it makes the fusion do, the
+#: fusions that take it).
+AIDED_LOSS_WEIGHTS = (
+    ("guess_weight", "nav_guess", "guesses the target", "model/fusion=referent or convfuser"),
+    ("naming_weight", "name_referent", "names the referent from [NAV]", "convfuser or referent"),
+    ("offset_weight", "offset_guess", "reads the target's offset from the referent", "referent"),
+)
+
+
 def check_composition(model_cfg: DictConfig) -> None:
     """Refuse combinations that cannot train, with the reason (raised before anything heavy is built)."""
     refuse_unknown_options(model_cfg)
@@ -150,24 +159,12 @@ def check_composition(model_cfg: DictConfig) -> None:
             "loss.referent_weight > 0 needs a fusion that locates the named objects: model/fusion=referent, or "
             "convfuser with model.fusion.fused_referent=true, under a head that takes a fusion"
         )
-    guesses = fusion is not None and model_cfg.fusion.get("nav_guess", False)
-    if float(model_cfg.loss.get("guess_weight", 0.0)) > 0 and not guesses:
-        raise CompositionError(
-            "loss.guess_weight > 0 needs a fusion that guesses the target: model/fusion=referent or convfuser "
-            "with model.fusion.nav_guess=true, under a head that takes a fusion"
-        )
-    names = fusion is not None and model_cfg.fusion.get("name_referent", False)
-    if float(model_cfg.loss.get("naming_weight", 0.0)) > 0 and not names:
-        raise CompositionError(
-            "loss.naming_weight > 0 needs a fusion that names the referent from [NAV]: convfuser or referent with "
-            "model.fusion.name_referent=true, under a head that takes a fusion"
-        )
-    offsets = fusion is not None and model_cfg.fusion.get("offset_guess", False)
-    if float(model_cfg.loss.get("offset_weight", 0.0)) > 0 and not offsets:
-        raise CompositionError(
-            "loss.offset_weight > 0 needs a fusion that reads the target's offset from the referent: referent with "
-            "model.fusion.offset_guess=true, under a head that takes a fusion"
-        )
+    for weight, option, does, fusions in AIDED_LOSS_WEIGHTS:
+        if float(model_cfg.loss.get(weight, 0.0)) > 0 and not (fusion is not None and model_cfg.fusion.get(option)):
+            raise CompositionError(
+                f"loss.{weight} > 0 needs a fusion that {does}: {fusions} with model.fusion.{option}=true, under a "
+                "head that takes a fusion"
+            )
 
 
 def grid_context(grid: BEVGrid) -> dict[str, Any]:
