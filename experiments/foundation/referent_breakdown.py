@@ -1,17 +1,23 @@
 """Where a referent model's landmark shortfall lies: finding the named object, or placing the target once found.
 
-Splits the val split's landmark samples of a ``fusion=referent`` checkpoint three ways:
+Splits a split's landmark samples (val unless ``--split``; ``--samples N`` takes N spread evenly over it) of a
+``fusion=referent`` checkpoint four ways:
 
 - **located**: the referent head's first slot within 1 m of the first named object (``referent.located``);
 - **seen**: how many of the four views' pixels show the named object's category (the stored ``category`` map)
   on a surface within ``--radius`` metres (agent-frame x, y) of its centre: 0 means the views do not see it at all
   (an occluded or out-of-range referent), which no head can locate from the images;
+- **twin in view**: whether the views show the named category farther than ``--radius`` from the named object (a
+  same-category piece to tell apart), and of those, the samples whose head went to such a piece instead;
 - **distance** from the agent to the named object's centre.
 
 For each part it prints and writes the share of samples, how often the head located the object, and GeoAcc@1 m
 and the GeoAcc mean over the three thresholds (docs/metrics.md)::
 
     python experiments/foundation/referent_breakdown.py runs/<run>/stage2/checkpoints/last.ckpt --out FILE.json
+
+``--split train --samples 1200`` measures the same on training samples, to tell a shortfall the model has on the
+scenes it trained on from one it has only on new scenes.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch.utils.data import Subset
 
 from beacon.data.construction import CATEGORY_NAMES
 from beacon.geometry import unproject_depth
@@ -48,10 +55,10 @@ def named_category(instruction: str) -> int:
 CHUNK = 32
 
 
-def item_category_pixels(items: list[dict], centres: list, radius_m: float) -> tuple[list[int], list[int]]:
-    """For loaded samples and their first named objects' centres (agent x, y): per sample the number of pixels, with
-    valid depth, of that object's category within ``radius_m`` of the centre — the object seen — and farther than
-    that (another piece of the same category in view)."""
+def category_points(items: list[dict], centres: list, radius_m: float):
+    """For loaded samples and their first named objects' centres (agent x, y): the views' points (B, V, H, W, 3)
+    agent frame, whether each lies within ``radius_m`` of the centre (B, V, H, W), and whether it shows that object's
+    category with valid depth (B, V, H, W)."""
     depth, intrinsics, cam_to_agent = (
         torch.from_numpy(np.stack([item[key] for item in items])) for key in ("depth", "intrinsics", "cam_to_agent")
     )
@@ -60,8 +67,24 @@ def item_category_pixels(items: list[dict], centres: list, radius_m: float) -> t
     named = torch.tensor([named_category(item["instruction"]) for item in items])
     centre = torch.tensor(centres, dtype=points.dtype)  # (B, 2)
     near = torch.linalg.vector_norm(points[..., :2] - centre[:, None, None, None], dim=-1) <= radius_m
-    shows = (category == named[:, None, None, None]) & (depth > 0)
+    return points, near, (category == named[:, None, None, None]) & (depth > 0)
+
+
+def item_category_pixels(items: list[dict], centres: list, radius_m: float) -> tuple[list[int], list[int]]:
+    """Per sample the number of pixels of the first named object's category within ``radius_m`` of its centre —
+    the object seen — and farther than that (another piece of the same category in view); see
+    :func:`category_points`."""
+    _, near, shows = category_points(items, centres, radius_m)
     return (near & shows).flatten(1).sum(1).tolist(), (~near & shows).flatten(1).sum(1).tolist()
+
+
+def item_on_twin(items: list[dict], centres: list, located: list, radius_m: float) -> list[bool]:
+    """Per sample whether the ``located`` point (agent x, y) lies within ``radius_m`` of a view's pixel of the named
+    category that is farther than ``radius_m`` from the named object — the head went to a same-category twin."""
+    points, near, shows = category_points(items, centres, radius_m)
+    spot = torch.tensor(located, dtype=points.dtype)  # (B, 2)
+    close = torch.linalg.vector_norm(points[..., :2] - spot[:, None, None, None], dim=-1) <= radius_m
+    return (close & ~near & shows).flatten(1).any(1).tolist()
 
 
 def category_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -73,6 +96,16 @@ def category_pixels(dataset, rows: list[int], referred: list, radius_m: float) -
         near_counts += near
         far_counts += far
     return np.asarray(near_counts), np.asarray(far_counts)
+
+
+def on_twin(dataset, rows: list[int], referred: list, located: torch.Tensor, radius_m: float) -> np.ndarray:
+    """(len(rows),) bool: :func:`item_on_twin` of the samples ``rows`` of ``dataset``, ``CHUNK`` at a time."""
+    hits: list[bool] = []
+    for start in range(0, len(rows), CHUNK):
+        chunk = rows[start : start + CHUNK]
+        items = [dataset[k] for k in chunk]
+        hits += item_on_twin(items, [referred[k][0] for k in chunk], located[chunk].tolist(), radius_m)
+    return np.asarray(hits, dtype=bool)
 
 
 def summary(mask: np.ndarray, located: np.ndarray, hits: dict[str, np.ndarray]) -> dict[str, float]:
@@ -94,18 +127,28 @@ def main() -> None:
     parser.add_argument("checkpoint", type=Path)
     parser.add_argument("--data", default="data/procedural")
     parser.add_argument("--radius", type=float, default=1.0)
+    parser.add_argument("--split", default="val")
+    parser.add_argument("--samples", type=int, help="this many samples spread evenly over the split (default: all)")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
-    module, dataset = stage2_and_split(args.checkpoint, args.data, "val")
+    module, dataset = stage2_and_split(args.checkpoint, args.data, args.split)
+    if args.samples is not None:
+        if not 0 < args.samples <= len(dataset):
+            raise SystemExit(f"--samples must be in 1..{len(dataset)} (the {args.split} split), got {args.samples}")
+        dataset = Subset(dataset, np.linspace(0, len(dataset) - 1, args.samples).round().astype(int).tolist())
     result = predict(module.model, dataset)
     referred = result["referred_xy"]
     rows, within = located_hits(result["located"], referred, 1.0)  # the samples that name an object: landmark
     located = within.numpy()
     hits = per_sample(result["pred"][rows], result["target"][rows], result["traversable"][rows], module.grid)
-    seen, _ = category_pixels(dataset, rows, referred, args.radius)
+    seen, twin_pixels = category_pixels(dataset, rows, referred, args.radius)
+    twin = twin_pixels > 0
+    went_to_twin = on_twin(dataset, rows, referred, result["located"], args.radius) & ~located
     everything = np.ones(len(rows), dtype=bool)
     report: dict[str, object] = {
         "checkpoint": str(args.checkpoint),
+        "split": args.split,
+        "samples": len(dataset),
         "radius_m": args.radius,
         "landmark": summary(everything, located, hits),
         "located": summary(located, located, hits),
@@ -117,6 +160,9 @@ def main() -> None:
         part = (seen >= low) & (seen < high)
         report[name] = summary(part, located, hits)
         report[name + "_located"] = summary(part & located, located, hits)
+    report["twin_in_view"] = summary(twin, located, hits)
+    report["twin_in_view_on_twin"] = summary(twin & went_to_twin, located, hits)
+    report["no_twin_in_view"] = summary(~twin, located, hits)
     distance = np.array([np.hypot(*referred[k][0]) for k in rows])
     for low, high in itertools.pairwise(DISTANCE_BINS_M):
         report[f"distance_{low:g}_to_{high:g}_m"] = summary((distance >= low) & (distance < high), located, hits)

@@ -7,10 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from referent_breakdown import category_pixels, named_category, summary
+from referent_breakdown import category_pixels, named_category, on_twin, summary
 
 from beacon.data.construction import CATEGORY_NAMES
 
@@ -57,6 +58,20 @@ def test_category_pixels_count_the_named_category_with_depth_near_the_object_and
     seen, beyond = category_pixels(dataset, [0, 1], far, 3.0)
     assert seen.tolist() == [0, 0] and beyond.tolist() == [7, 8]  # the same pixels, now another piece's
     assert category_pixels(dataset, [1], near, 3.0)[0].tolist() == [8]  # rows index the dataset
+
+
+def test_on_twin_says_whether_the_located_point_is_at_another_piece_of_the_named_category():
+    category = np.zeros((4, 4), dtype=np.uint8)
+    category[:, :2] = _number("chair")
+    depth = np.full((4, 4), 2.0)  # every pixel 2 m ahead, within 3 m of (2, 0)
+    dataset = [_item("stand behind the brown chair", category, depth)] * 3
+    far = [[[-5.0, 0.0]]] * 3  # the named chair elsewhere: the pixels in view are a twin
+    located = torch.tensor([[2.0, 0.0], [-5.0, 0.0], [2.0, 9.0]])  # at the twin, at the named chair, at nothing
+    assert on_twin(dataset, [0, 1, 2], far, located, 3.0).tolist() == [True, False, False]
+    near = [[[2.0, 0.0]]] * 3  # the pixels in view are the named chair itself: no twin to go to
+    assert on_twin(dataset, [0, 1, 2], near, located, 3.0).tolist() == [False, False, False]
+    no_chair = [_item("stand behind the brown chair", np.zeros((4, 4), dtype=np.uint8), depth)]
+    assert on_twin(no_chair, [0], far, located, 3.0).tolist() == [False]  # nothing of the category in view
 
 
 def test_summary_matches_a_count_by_hand():
