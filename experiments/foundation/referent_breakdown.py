@@ -12,7 +12,9 @@ Splits a split's landmark samples (val unless ``--split``; ``--samples N`` takes
 - **distance** from the agent to the named object's centre.
 
 For each part it prints and writes the share of samples, how often the head located the object, and GeoAcc@1 m
-and the GeoAcc mean over the three thresholds (docs/metrics.md)::
+and the GeoAcc mean over the three thresholds (docs/metrics.md). It splits the counterfactual swap too
+(``follows_swap`` and ``moved``, docs/metrics.md) by whether the swapped instruction names another piece of the
+**same category** — only the colour word then tells the two apart — or another category::
 
     python experiments/foundation/referent_breakdown.py runs/<run>/stage2/checkpoints/last.ckpt --out FILE.json
 
@@ -34,7 +36,7 @@ from torch.utils.data import Subset
 from beacon.data.construction import CATEGORY_NAMES
 from beacon.geometry import unproject_depth
 from beacon.lit.checkpoint import stage2_and_split
-from beacon.metrics.evaluation import predict
+from beacon.metrics.evaluation import predict, swap_moves
 from beacon.metrics.located import located_hits
 from beacon.metrics.navigation import THRESHOLDS, per_sample
 from beacon.sim.procedural.catalogue import first_reference
@@ -108,6 +110,29 @@ def on_twin(dataset, rows: list[int], referred: list, located: torch.Tensor, rad
     return np.asarray(hits, dtype=bool)
 
 
+def swap_same_category(dataset, rows: list[int]) -> np.ndarray:
+    """(len(rows),) bool: whether the counterfactual of sample ``rows[k]`` of ``dataset`` names the same category
+    as its instruction (the two phrases then differ in the colour word alone)."""
+    same = []
+    for k in rows:
+        item = dataset[k]
+        swapped = first_reference(item["counterfactual"]["instruction"])[0]
+        same.append(first_reference(item["instruction"])[0] == swapped)
+    return np.asarray(same, dtype=bool)
+
+
+def swap_summary(mask: np.ndarray, followed: np.ndarray, moved: np.ndarray) -> dict[str, float]:
+    """Count of the swapped samples in ``mask`` and their ``follows_swap`` and ``moved`` percentages."""
+    n = int(mask.sum())
+    if n == 0:
+        return {"count": 0}
+    return {
+        "count": n,
+        "follows_swap": 100.0 * float(followed[mask].mean()),
+        "moved": 100.0 * float(moved[mask].mean()),
+    }
+
+
 def summary(mask: np.ndarray, located: np.ndarray, hits: dict[str, np.ndarray]) -> dict[str, float]:
     """Share of the landmark samples in ``mask``, and their located and GeoAcc percentages."""
     n = int(mask.sum())
@@ -163,6 +188,16 @@ def main() -> None:
     report["twin_in_view"] = summary(twin, located, hits)
     report["twin_in_view_on_twin"] = summary(twin & went_to_twin, located, hits)
     report["no_twin_in_view"] = summary(~twin, located, hits)
+    swapped = [k for k in rows if torch.isfinite(result["swap_target"][k, 0])]
+    followed, moved = (
+        t.numpy()
+        for t in swap_moves(
+            result["pred"][swapped], result["swap_pred"][swapped], result["swap_target"][swapped], module.grid.cell_m
+        )
+    )
+    same = swap_same_category(dataset, swapped)
+    report["swap_same_category"] = swap_summary(same, followed, moved)
+    report["swap_other_category"] = swap_summary(~same, followed, moved)
     distance = np.array([np.hypot(*referred[k][0]) for k in rows])
     for low, high in itertools.pairwise(DISTANCE_BINS_M):
         report[f"distance_{low:g}_to_{high:g}_m"] = summary((distance >= low) & (distance < high), located, hits)

@@ -11,7 +11,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from referent_breakdown import category_pixels, named_category, on_twin, summary
+from referent_breakdown import category_pixels, named_category, on_twin, summary, swap_same_category, swap_summary
 
 from beacon.data.construction import CATEGORY_NAMES
 
@@ -88,3 +88,25 @@ def test_summary_matches_a_count_by_hand():
     assert got["geo_acc@1.0"] == pytest.approx(200 / 3)
     assert got["geo_acc_mean"] == pytest.approx(100 * (1 + 2 + 3) / 9)
     assert summary(np.zeros(4, dtype=bool), located, hits) == {"count": 0}
+
+
+def test_a_swap_is_same_category_when_only_the_colour_word_differs():
+    def sample(instruction: str, swapped: str) -> dict:
+        return {"instruction": instruction, "counterfactual": {"instruction": swapped}}
+
+    dataset = [
+        sample("go behind the red sofa", "go behind the blue sofa"),
+        sample("go behind the red sofa", "go behind the red armchair"),  # another category, the same colour
+        sample("stand left of the lamp", "stand left of the black table"),
+        sample("walk between the lamp and the red sofa", "walk between the green lamp and the bed"),
+    ]
+    assert swap_same_category(dataset, [0, 1, 2, 3]).tolist() == [True, False, False, True]
+    assert swap_same_category(dataset, [2, 0]).tolist() == [False, True]  # rows index the dataset
+
+
+def test_swap_summary_counts_by_hand():
+    mask = np.array([True, False, True, True])
+    followed = np.array([True, True, False, False])
+    moved = np.array([True, False, True, False])
+    assert swap_summary(mask, followed, moved) == pytest.approx({"count": 3, "follows_swap": 100 / 3, "moved": 200 / 3})
+    assert swap_summary(np.zeros(4, dtype=bool), followed, moved) == {"count": 0}

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from beacon.data import open_split
-from beacon.metrics.evaluation import evaluate
+from beacon.metrics.evaluation import evaluate, swap_moves
 
 
 class _Oracle(torch.nn.Module):
@@ -108,3 +108,14 @@ def test_occlusion_cause_breakdown_partitions_the_occluded_subset(tiny_dataset, 
     assert sum(block["count"] for block in breakdown.values()) == metrics["val_occluded"]["count"]
     for cause, block in breakdown.items():
         assert block["euc_acc_mean"] == (0.0 if cause == worst else 100.0)
+
+
+def test_swap_moves_by_hand():
+    """Cell 0.5 m. The new target at (4, 0); predictions before at (0, 0)."""
+    before = torch.zeros(4, 2)
+    after = torch.tensor([[1.0, 0.0], [0.4, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+    new_target = torch.tensor([[4.0, 0.0]]).expand(4, 2)
+    followed, moved = swap_moves(before, after, new_target, 0.5)
+    # 1 m closer; 0.4 m closer (under a cell); sideways 1 m (0.12 m closer, moved); 1 m farther (moved)
+    assert followed.tolist() == [True, False, False, False]
+    assert moved.tolist() == [True, False, True, True]

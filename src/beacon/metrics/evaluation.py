@@ -156,6 +156,17 @@ def _take(value, rows: list[int], index: torch.Tensor):
     return value
 
 
+def swap_moves(
+    before: torch.Tensor, after: torch.Tensor, new_target: torch.Tensor, cell_m: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Predictions before and after the instruction was swapped and the swap's target, (N, 2) metres each ->
+    (N,) bool twice: the prediction moved at least one cell closer to the new target (followed the swap), and it
+    moved at least one cell at all."""
+    toward = torch.linalg.vector_norm(before - new_target, dim=1) - torch.linalg.vector_norm(after - new_target, dim=1)
+    moved = torch.linalg.vector_norm(after - before, dim=1)
+    return toward >= cell_m - 1e-6, moved >= cell_m - 1e-6
+
+
 def swap_diagnostic(result: dict[str, Any], grid: BEVGrid) -> dict[str, Any]:
     """The counterfactual-swap test over the samples that have a counterfactual (landmark references):
     ``follows_swap``, the percentage whose prediction moved at least one grid cell closer to the new target when
@@ -166,13 +177,11 @@ def swap_diagnostic(result: dict[str, Any], grid: BEVGrid) -> dict[str, Any]:
     if count == 0:
         return {"count": 0}
     pred, original, new = result["swap_pred"][rows], result["target"][rows], result["swap_target"][rows]
-    before = result["pred"][rows]
-    toward = torch.linalg.vector_norm(before - new, dim=1) - torch.linalg.vector_norm(pred - new, dim=1)
-    moved = torch.linalg.vector_norm(pred - before, dim=1) >= grid.cell_m - 1e-6
+    followed, moved = swap_moves(result["pred"][rows], pred, new, grid.cell_m)
     traversable = result["traversable"][rows]
     return {
         "count": count,
-        "follows_swap": float(100.0 * (toward >= grid.cell_m - 1e-6).float().mean()),
+        "follows_swap": float(100.0 * followed.float().mean()),
         "moved": float(100.0 * moved.float().mean()),
         "original": summarise(per_sample(result["pred"][rows], original, traversable, grid)),
         "swapped": summarise(per_sample(pred, new, traversable, grid)),
