@@ -5,7 +5,9 @@ from the instruction's token states) with every working cell's key (src/beacon/m
 same-category twin is in view, only the colour word tells the named piece from the twin. On the landmark samples
 whose instruction names a colour ("the red sofa"), this script takes
 
-- **key**: the key vector (``fusion.keys``) at the working cell holding the named object's centre;
+- **bev**: F_BEV pooled to the working grid (what the cells are made of, before the coordinates are appended) at
+  the working cell holding the named object's centre;
+- **key**: the key vector (``fusion.keys``) at that cell;
 - **reference**: the first reference vector (``fusion.reference``, slot 0);
 
 and fits a linear classifier (multinomial logistic regression on standardised features) from each to the colour
@@ -53,19 +55,24 @@ def named_cell(centres: torch.Tensor, xy: list[float]) -> int | None:
 
 @torch.no_grad()
 def features(module, dataset, batch_size: int = 16) -> dict[str, object]:
-    """Per colour-naming landmark sample of ``dataset``: the key at the named object's cell (N, c), the first
-    reference vector (N, c), its colour word and category."""
+    """Per colour-naming landmark sample of ``dataset``: pooled F_BEV (N, C) and the key (N, c) at the named object's
+    cell, the first reference vector (N, c), its colour word and category."""
     model, fusion = module.model.eval(), module.model.head.fusion
     seen: dict[str, torch.Tensor] = {}
+    coordinates = len(fusion.coords)
     hooks = [
+        fusion.cells.register_forward_hook(
+            lambda _m, inputs, _out: seen.__setitem__("bev", inputs[0][:, :-coordinates])
+        ),
         fusion.keys.register_forward_hook(lambda _m, _i, out: seen.__setitem__("keys", out)),
         fusion.reference.register_forward_hook(lambda _m, _i, out: seen.__setitem__("reference", out)),
     ]
-    keys, references, colours, categories = [], [], [], []
+    bevs, keys, references, colours, categories = [], [], [], [], []
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=False, collate_fn=collate)
     try:
         for batch in track(loader, description=f"features of {len(dataset)} samples", transient=True):
             model(batch)
+            cell_bev = seen["bev"].flatten(2).transpose(1, 2).float().cpu()  # (B, S², C)
             cell_keys = seen["keys"].flatten(2).transpose(1, 2).float().cpu()  # (B, S², c)
             reference = seen["reference"][:, 0].float().cpu()  # (B, c)
             for k, (text, referred) in enumerate(zip(batch["instruction"], batch["referred_xy"], strict=True)):
@@ -75,6 +82,7 @@ def features(module, dataset, batch_size: int = 16) -> dict[str, object]:
                 cell = named_cell(fusion.centres.cpu(), referred[0])
                 if colour is None or cell is None:
                     continue
+                bevs.append(cell_bev[k, cell])
                 keys.append(cell_keys[k, cell])
                 references.append(reference[k])
                 colours.append(colour)
@@ -82,7 +90,13 @@ def features(module, dataset, batch_size: int = 16) -> dict[str, object]:
     finally:
         for hook in hooks:
             hook.remove()
-    return {"key": torch.stack(keys), "reference": torch.stack(references), "colour": colours, "category": categories}
+    return {
+        "bev": torch.stack(bevs),
+        "key": torch.stack(keys),
+        "reference": torch.stack(references),
+        "colour": colours,
+        "category": categories,
+    }
 
 
 def probe(train_x: torch.Tensor, train_y: list[str], val_x: torch.Tensor, val_y: list[str]) -> dict[str, float]:
@@ -126,7 +140,7 @@ def main() -> None:
     fitted = features(module, spread(train, args.train_samples))
     scored = features(module, spread(val, args.samples))
     report: dict[str, object] = {"checkpoint": str(args.checkpoint), "train_count": len(fitted["colour"])}
-    for source in ("key", "reference"):
+    for source in ("bev", "key", "reference"):
         for label in ("colour", "category"):
             report[f"{label}_from_{source}"] = probe(fitted[source], fitted[label], scored[source], scored[label])
             print(f"{label} from {source}:", report[f"{label}_from_{source}"])

@@ -179,3 +179,36 @@ def test_the_guess_from_nav_and_tokens_reads_the_mean_token_state_beside_nav() -
         ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, nav_guess=True, guess_from="tokens")
     with pytest.raises(ValueError, match="needs nav_guess=true"):
         ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, guess_from="nav_and_tokens")
+
+
+def test_pool_heads_split_the_channels_and_each_head_pools_the_tokens_by_its_own_softmax() -> None:
+    torch.manual_seed(0)
+    fusion = ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, pool_heads=4).eval()
+    bev, nav, hidden, mask = _inputs()
+    seen = {}
+    fusion.reference.register_forward_hook(lambda _m, inputs, _out: seen.__setitem__("pooled", inputs[0]))
+    with torch.no_grad():
+        fusion.locate(fusion.encode_cells(bev), nav, hidden, mask)
+        pool, channels, heads = fusion.pool, 64, 4
+        width = channels // heads
+        text = fusion.text_norm(hidden)
+        queries = fusion.pool_queries(fusion.text_norm(nav)).view(2, 2, channels)
+        expected = torch.zeros(2, 2, channels)
+        for b in range(2):
+            tokens = [t for t in range(hidden.shape[1]) if mask[b, t]]
+            for r in range(2):
+                q = queries[b, r] @ pool.q_proj_weight.T + pool.in_proj_bias[:channels]
+                for h in range(heads):
+                    part = slice(h * width, (h + 1) * width)
+                    scores = []
+                    for t in tokens:
+                        k = text[b, t] @ pool.k_proj_weight.T + pool.in_proj_bias[channels : 2 * channels]
+                        scores.append(float(q[part] @ k[part]) / width**0.5)
+                    weights = torch.softmax(torch.tensor(scores), dim=0)
+                    for w, t in zip(weights, tokens, strict=True):
+                        v = text[b, t] @ pool.v_proj_weight.T + pool.in_proj_bias[2 * channels :]
+                        expected[b, r, part] += w * v[part]
+        expected = expected @ pool.out_proj.weight.T + pool.out_proj.bias
+    assert torch.allclose(seen["pooled"], expected, atol=1e-5)
+    with pytest.raises(ValueError, match="pool_heads"):
+        ReferentFusion(8, 16, 64, 6.4, 0.2, pool_heads=3)  # 64 channels do not split three ways

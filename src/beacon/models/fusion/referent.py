@@ -8,7 +8,8 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
 1. F_BEV pooled to a coarser ``work_size`` grid plus five coordinate channels (x, y, r, cos θ, sin θ), a 1×1
    convolution → cell features;
 2. ``referents`` reference vectors, each attention-pooled from the LayerNormed instruction token states (the
-   query of the pooling comes from [NAV]); each is matched against every cell by a dot product times
+   query of the pooling comes from [NAV]; ``pool_heads`` heads, each pooling its own share of the channels, so
+   that one reference can gather a colour word and a category word at once); each is matched against every cell by a dot product times
    ``match_scale`` and a **softmax over the cells** gives a distribution p_r over where the referent is, and its
    mean position μ_r (metres). The scale sets how peaked p_r can get early in training (default: the attention
    convention 1/√channels);
@@ -84,6 +85,7 @@ class ReferentFusion(nn.Module):
         name_referent: bool = False,
         offset_guess: bool = False,
         offset_sigma_m: float = 0.5,
+        pool_heads: int = 1,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -99,6 +101,8 @@ class ReferentFusion(nn.Module):
             raise ValueError(f"guess_from must be one of {GUESS_INPUTS}, got {guess_from!r}")
         if guess_from != "nav" and not nav_guess:
             raise ValueError(f"guess_from={guess_from!r} needs nav_guess=true: there is no guess to read it")
+        if pool_heads < 1 or channels % pool_heads:
+            raise ValueError(f"pool_heads must be ≥ 1 and divide channels {channels}, got {pool_heads}")
         if offset_sigma_m <= 0:
             raise ValueError(f"offset_sigma_m must be > 0, got {offset_sigma_m}")
         self.guess_from, self.offset_sigma_m = guess_from, float(offset_sigma_m)
@@ -109,7 +113,7 @@ class ReferentFusion(nn.Module):
         self.keys = nn.Conv2d(channels, channels, 1)
         self.text_norm = nn.LayerNorm(nav_dim)
         self.pool_queries = nn.Linear(nav_dim, referents * channels)
-        self.pool = nn.MultiheadAttention(channels, 1, kdim=nav_dim, vdim=nav_dim, batch_first=True)
+        self.pool = nn.MultiheadAttention(channels, pool_heads, kdim=nav_dim, vdim=nav_dim, batch_first=True)
         self.reference = nn.Linear(channels, channels)
         self.nav_to_bev = NavToBEV(nav_dim, work_size, nav_channels, nav_start_size)
         guess_inputs = nav_dim * (1 + (guess_from == "nav_and_tokens"))
