@@ -9,10 +9,10 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
    convolution → cell features;
 2. ``referents`` reference vectors, each attention-pooled from the LayerNormed instruction token states (the
    query of the pooling comes from [NAV]; ``pool_heads`` heads, each pooling its own share of the channels, so
-   that one reference can gather a colour word and a category word at once); each is matched against every cell by a dot product times
-   ``match_scale`` and a **softmax over the cells** gives a distribution p_r over where the referent is, and its
-   mean position μ_r (metres). The scale sets how peaked p_r can get early in training (default: the attention
-   convention 1/√channels);
+   that one reference can gather a colour word and a category word at once); each is matched against every cell
+   by a dot product times ``match_scale`` and a **softmax over the cells** gives a distribution p_r over where the
+   referent is, and its mean position μ_r (metres). The scale sets how peaked p_r can get early in training
+   (default: the attention convention 1/√channels);
 3. for every cell and referent: p_r / max p_r, and the cell's offset from μ_r along the agent→μ_r direction and
    across it, and its length (÷ extent) — so "behind", "left of" and "between" become fixed patterns in the
    referents' frames;
