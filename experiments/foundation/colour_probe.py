@@ -26,22 +26,17 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from referent_breakdown import spread
 from rich.progress import track
-from torch.utils.data import DataLoader, Subset
+from torch.utils.data import DataLoader
 
+from beacon.data import open_split
 from beacon.data.datamodule import collate
 from beacon.lit.checkpoint import stage2_and_split
 from beacon.sim.procedural.catalogue import first_reference
 
 #: Steps of the full-batch classifier fit, and its L2 weight.
 FIT_STEPS, WEIGHT_DECAY = 300, 1e-3
-
-
-def spread(dataset, count: int) -> Subset:
-    """``count`` samples of ``dataset`` spread evenly over it."""
-    if not 0 < count <= len(dataset):
-        raise SystemExit(f"need 1..{len(dataset)} samples, got {count}")
-    return Subset(dataset, np.linspace(0, len(dataset) - 1, count).round().astype(int).tolist())
 
 
 def named_cell(centres: torch.Tensor, xy: list[float]) -> int | None:
@@ -90,6 +85,8 @@ def features(module, dataset, batch_size: int = 16) -> dict[str, object]:
     finally:
         for hook in hooks:
             hook.remove()
+    if not colours:
+        raise SystemExit(f"none of the {len(dataset)} samples is a landmark sample naming a colour in the grid")
     return {
         "bev": torch.stack(bevs),
         "key": torch.stack(keys),
@@ -101,7 +98,8 @@ def features(module, dataset, batch_size: int = 16) -> dict[str, object]:
 
 def probe(train_x: torch.Tensor, train_y: list[str], val_x: torch.Tensor, val_y: list[str]) -> dict[str, float]:
     """A multinomial logistic regression fitted on (train_x (N, c), train_y), scored on the val pair: accuracy and
-    the most common training class's share of val, in percent."""
+    the most common training class's share of val, in percent, and how many val samples carry a class the training
+    samples never showed (scored wrong: the probe cannot name it)."""
     classes = sorted(set(train_y))
     index = {name: k for k, name in enumerate(classes)}
     mean, std = train_x.mean(0), train_x.std(0).clamp_min(1e-6)
@@ -124,6 +122,7 @@ def probe(train_x: torch.Tensor, train_y: list[str], val_x: torch.Tensor, val_y:
         "count": len(val_y),
         "accuracy": 100.0 * float(np.mean([g == t for g, t in zip(guess, val_y, strict=True)])),
         "most_common": 100.0 * val_y.count(common) / len(val_y),
+        "unseen_in_training": sum(name not in index for name in val_y),
     }
 
 
@@ -136,7 +135,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     module, val = stage2_and_split(args.checkpoint, args.data, "val")
-    train = stage2_and_split(args.checkpoint, args.data, "train")[1]
+    train = open_split(args.data, "train")
     fitted = features(module, spread(train, args.train_samples))
     scored = features(module, spread(val, args.samples))
     report: dict[str, object] = {"checkpoint": str(args.checkpoint), "train_count": len(fitted["colour"])}

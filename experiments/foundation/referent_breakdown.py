@@ -13,8 +13,8 @@ Splits a split's landmark samples (val unless ``--split``; ``--samples N`` takes
 
 For each part it prints and writes the share of samples, how often the head located the object, and GeoAcc@1 m
 and the GeoAcc mean over the three thresholds (docs/metrics.md). It splits the counterfactual swap too
-(``follows_swap`` and ``moved``, docs/metrics.md) by whether the swapped instruction names another piece of the
-**same category** — only the colour word then tells the two apart — or another category::
+(``follows_swap`` and ``moved``, docs/metrics.md) by whether the swapped instruction names other pieces of the
+**same categories** — only the colour words then tell them apart — or another category::
 
     python experiments/foundation/referent_breakdown.py runs/<run>/stage2/checkpoints/last.ckpt --out FILE.json
 
@@ -39,12 +39,19 @@ from beacon.lit.checkpoint import stage2_and_split
 from beacon.metrics.evaluation import predict, swap_moves
 from beacon.metrics.located import located_hits
 from beacon.metrics.navigation import THRESHOLDS, per_sample
-from beacon.sim.procedural.catalogue import first_reference
+from beacon.sim.procedural.catalogue import first_reference, named_categories
 
 #: Bins of the seen-pixel count (lower edges): not seen, glimpsed, seen.
 SEEN_BINS = (0, 1, 50, 200)
 #: Bins of the agent's distance to the named object, metres.
 DISTANCE_BINS_M = (0.0, 2.0, 3.5, 5.0, 10.0)
+
+
+def spread(dataset, count: int) -> Subset:
+    """``count`` samples of ``dataset`` spread evenly over it (the first and the last among them)."""
+    if not 0 < count <= len(dataset):
+        raise SystemExit(f"need 1..{len(dataset)} samples of the split, got {count}")
+    return Subset(dataset, np.linspace(0, len(dataset) - 1, count).round().astype(int).tolist())
 
 
 def named_category(instruction: str) -> int:
@@ -111,13 +118,13 @@ def on_twin(dataset, rows: list[int], referred: list, located: torch.Tensor, rad
 
 
 def swap_same_category(dataset, rows: list[int]) -> np.ndarray:
-    """(len(rows),) bool: whether the counterfactual of sample ``rows[k]`` of ``dataset`` names the same category
-    as its instruction (the two phrases then differ in the colour word alone)."""
+    """(len(rows),) bool: whether the counterfactual of sample ``rows[k]`` of ``dataset`` names the same categories
+    as its instruction, in the same order (:func:`named_categories`; both objects of a "between"), so that only the
+    colour words tell the objects apart (the wording of the relation may differ)."""
     same = []
     for k in rows:
         item = dataset[k]
-        swapped = first_reference(item["counterfactual"]["instruction"])[0]
-        same.append(first_reference(item["instruction"])[0] == swapped)
+        same.append(named_categories(item["instruction"]) == named_categories(item["counterfactual"]["instruction"]))
     return np.asarray(same, dtype=bool)
 
 
@@ -158,9 +165,7 @@ def main() -> None:
     args = parser.parse_args()
     module, dataset = stage2_and_split(args.checkpoint, args.data, args.split)
     if args.samples is not None:
-        if not 0 < args.samples <= len(dataset):
-            raise SystemExit(f"--samples must be in 1..{len(dataset)} (the {args.split} split), got {args.samples}")
-        dataset = Subset(dataset, np.linspace(0, len(dataset) - 1, args.samples).round().astype(int).tolist())
+        dataset = spread(dataset, args.samples)
     result = predict(module.model, dataset)
     referred = result["referred_xy"]
     rows, within = located_hits(result["located"], referred, 1.0)  # the samples that name an object: landmark

@@ -41,3 +41,11 @@ def test_probe_reads_a_linearly_coded_label_and_falls_to_the_common_share_on_noi
     noise_x, _ = labelled(300, False)
     noise_val, _ = labelled(150, False)
     assert probe(noise_x, train_y, noise_val, val_y)["accuracy"] <= got["most_common"] + 10.0
+
+
+def test_probe_counts_the_val_labels_training_never_showed_and_scores_them_wrong():
+    train_x = torch.tensor([[0.0], [0.1], [5.0], [5.1]])
+    val_x = torch.tensor([[0.05], [5.05], [5.0]])
+    got = probe(train_x, ["red", "red", "blue", "blue"], val_x, ["red", "blue", "pink"])
+    assert got["unseen_in_training"] == 1
+    assert got["accuracy"] == pytest.approx(200 / 3)

@@ -98,9 +98,10 @@ def test_a_swap_is_same_category_when_only_the_colour_word_differs():
         sample("go behind the red sofa", "go behind the blue sofa"),
         sample("go behind the red sofa", "go behind the red armchair"),  # another category, the same colour
         sample("stand left of the lamp", "stand left of the black table"),
-        sample("walk between the lamp and the red sofa", "walk between the green lamp and the bed"),
+        sample("walk between the lamp and the red sofa", "walk between the green lamp and the bed"),  # one object kept
+        sample("walk between the red lamp and the sofa", "stand between the green lamp and the blue sofa"),
     ]
-    assert swap_same_category(dataset, [0, 1, 2, 3]).tolist() == [True, False, False, True]
+    assert swap_same_category(dataset, [0, 1, 2, 3, 4]).tolist() == [True, False, False, False, True]
     assert swap_same_category(dataset, [2, 0]).tolist() == [False, True]  # rows index the dataset
 
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from beacon.sim.procedural import ProceduralSimulator
-from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_named_category
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_named_category, named_categories
 from beacon.sim.procedural.instructions import FAMILY, template_count
 from beacon.sim.procedural.renderer import Renderer, RigSpec, _outside_tiles
 from beacon.sim.procedural.scene import AGENT_RADIUS, generate_scene
@@ -434,3 +434,11 @@ def test_the_first_named_category_is_the_earliest_whole_word_match() -> None:
     assert first_named_category("go between the red armchair and the chair") == "armchair"
     assert first_named_category("stand left of the black tv stand") == "tv stand"
     assert first_named_category("turn left and move forward 2 meters") is None
+
+
+def test_named_categories_lists_every_whole_word_match_in_order() -> None:
+    assert named_categories("go between the red armchair and the chair") == ["armchair", "chair"]
+    assert named_categories("walk between the lamp and the black tv stand") == ["lamp", "tv stand"]
+    assert named_categories("stand between the red chair and the blue chair") == ["chair", "chair"]
+    assert named_categories("stand behind the sofa") == ["sofa"]
+    assert named_categories("turn around") == []

@@ -7,7 +7,8 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
 
 1. F_BEV pooled to a coarser ``work_size`` grid plus five coordinate channels (x, y, r, cos θ, sin θ), a 1×1
    convolution → cell features, and their keys (a ``key_kernel`` × ``key_kernel`` convolution: 1, or 3 so that
-   the key at an object's centre sees the neighbouring cells where the views show its surfaces);
+   the key at an object's centre sees the neighbouring cells where the views show its surfaces; zero-padded at the
+   grid's edge);
 2. ``referents`` reference vectors, each attention-pooled from the LayerNormed instruction token states (the
    query of the pooling comes from [NAV]; ``pool_heads`` heads, each pooling its own share of the channels, so
    that one reference can gather a colour word and a category word at once); each is matched against every cell

@@ -73,11 +73,17 @@ CATEGORIES: tuple[Category, ...] = (
 CATEGORY_BY_NAME: dict[str, Category] = {c.name: c for c in CATEGORIES}
 
 
+def named_categories(instruction: str) -> list[str]:
+    """Every catalogue category an instruction names, in the order it names them ("between the red sofa and the
+    lamp" -> ["sofa", "lamp"]), whole words only ("armchair" is not "chair", "stand behind" not "tv stand")."""
+    found = sorted((m.start(), c.name) for c in CATEGORIES for m in re.finditer(rf"\b{c.name}\b", instruction))
+    return [name for _, name in found]
+
+
 def first_named_category(instruction: str) -> str | None:
-    """The catalogue category an instruction names first ("between the red sofa and the lamp" -> "sofa"), whole
-    words only ("armchair" is not "chair", "stand behind" not "tv stand"), or None."""
-    found = [(m.start(), c.name) for c in CATEGORIES if (m := re.search(rf"\b{c.name}\b", instruction))]
-    return min(found)[1] if found else None
+    """The first of :func:`named_categories`, or None when the instruction names none."""
+    names = named_categories(instruction)
+    return names[0] if names else None
 
 
 def first_reference(instruction: str) -> tuple[str, str | None]:
