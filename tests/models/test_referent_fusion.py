@@ -212,20 +212,3 @@ def test_pool_heads_split_the_channels_and_each_head_pools_the_tokens_by_its_own
     assert torch.allclose(seen["pooled"], expected, atol=1e-5)
     with pytest.raises(ValueError, match="pool_heads"):
         ReferentFusion(8, 16, 64, 6.4, 0.2, pool_heads=3)  # 64 channels do not split three ways
-
-
-@pytest.mark.parametrize("key_kernel", [1, 3])
-def test_a_cells_key_sees_exactly_the_cells_within_half_the_key_kernel(key_kernel: int) -> None:
-    torch.manual_seed(0)
-    fusion = ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, key_kernel=key_kernel).eval()
-    cells = torch.randn(1, 64, fusion.work_size, fusion.work_size)
-    with torch.no_grad():
-        before = fusion.keys(cells)
-        for di, dj in [(0, 0), (0, 1), (1, 1), (-1, 0), (2, 0), (0, -2)]:
-            changed = cells.clone()
-            changed[0, :, 10 + di, 12 + dj] += 1.0
-            moved = (fusion.keys(changed) - before)[0, :, 10, 12].abs().max() > 1e-6
-            assert bool(moved) == (max(abs(di), abs(dj)) <= key_kernel // 2), (di, dj)
-    assert before.shape == cells.shape
-    with pytest.raises(ValueError, match="key_kernel"):
-        ReferentFusion(8, 16, 64, 6.4, 0.2, key_kernel=2)

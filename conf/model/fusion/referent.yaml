@@ -15,4 +15,3 @@ name_referent: false      # [NAV] names the first referred object's words, for l
 offset_guess: false       # the target's offset from the first referent read off [NAV], drawn at it (loss.offset_weight)
 offset_sigma_m: 0.5       # the width of the Gaussian that draws the offset's point on the cells
 pool_heads: 1             # attention heads pooling each reference vector from the token states (each its share of channels)
-key_kernel: 1             # the cell keys' convolution size: 1, or 3 (a key sees its neighbouring cells)

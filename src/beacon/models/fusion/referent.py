@@ -6,9 +6,7 @@ object. The ConvFuser and the cross-attention fusion have to learn both steps in
 makes them explicit (what it was measured to do: experiments/grounding/README.md):
 
 1. F_BEV pooled to a coarser ``work_size`` grid plus five coordinate channels (x, y, r, cos θ, sin θ), a 1×1
-   convolution → cell features, and their keys (a ``key_kernel`` × ``key_kernel`` convolution: 1, or 3 so that
-   the key at an object's centre sees the neighbouring cells where the views show its surfaces; zero-padded at the
-   grid's edge);
+   convolution → cell features;
 2. ``referents`` reference vectors, each attention-pooled from the LayerNormed instruction token states (the
    query of the pooling comes from [NAV]; ``pool_heads`` heads, each pooling its own share of the channels, so
    that one reference can gather a colour word and a category word at once); each is matched against every cell
@@ -88,7 +86,6 @@ class ReferentFusion(nn.Module):
         offset_guess: bool = False,
         offset_sigma_m: float = 0.5,
         pool_heads: int = 1,
-        key_kernel: int = 1,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -106,8 +103,6 @@ class ReferentFusion(nn.Module):
             raise ValueError(f"guess_from={guess_from!r} needs nav_guess=true: there is no guess to read it")
         if pool_heads < 1 or channels % pool_heads:
             raise ValueError(f"pool_heads must be ≥ 1 and divide channels {channels}, got {pool_heads}")
-        if key_kernel < 1 or key_kernel % 2 == 0:
-            raise ValueError(f"key_kernel must be an odd size ≥ 1 (the key centred on its cell), got {key_kernel}")
         if offset_sigma_m <= 0:
             raise ValueError(f"offset_sigma_m must be > 0, got {offset_sigma_m}")
         self.guess_from, self.offset_sigma_m = guess_from, float(offset_sigma_m)
@@ -115,7 +110,7 @@ class ReferentFusion(nn.Module):
         self.register_buffer("coords", coords, persistent=False)
         self.register_buffer("centres", cell_centres(grid, work_size), persistent=False)
         self.cells = nn.Sequential(nn.Conv2d(bev_channels + 5, channels, 1), nn.GELU())
-        self.keys = nn.Conv2d(channels, channels, key_kernel, padding=key_kernel // 2)
+        self.keys = nn.Conv2d(channels, channels, 1)
         self.text_norm = nn.LayerNorm(nav_dim)
         self.pool_queries = nn.Linear(nav_dim, referents * channels)
         self.pool = nn.MultiheadAttention(channels, pool_heads, kdim=nav_dim, vdim=nav_dim, batch_first=True)
