@@ -64,6 +64,7 @@ def features(module, dataset, batch_size: int = 16) -> dict[str, object]:
     ]
     bevs, keys, references, colours, categories = [], [], [], [], []
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=False, collate_fn=collate)
+    centres = fusion.centres.cpu()
     try:
         for batch in track(loader, description=f"features of {len(dataset)} samples", transient=True):
             model(batch)
@@ -74,7 +75,7 @@ def features(module, dataset, batch_size: int = 16) -> dict[str, object]:
                 if not referred:
                     continue
                 category, colour = first_reference(text)
-                cell = named_cell(fusion.centres.cpu(), referred[0])
+                cell = named_cell(centres, referred[0])
                 if colour is None or cell is None:
                     continue
                 bevs.append(cell_bev[k, cell])

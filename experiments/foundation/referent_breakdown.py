@@ -87,34 +87,26 @@ def item_category_pixels(items: list[dict], centres: list, radius_m: float) -> t
     return (near & shows).flatten(1).sum(1).tolist(), (~near & shows).flatten(1).sum(1).tolist()
 
 
-def item_on_twin(items: list[dict], centres: list, located: list, radius_m: float) -> list[bool]:
-    """Per sample whether the ``located`` point (agent x, y) lies within ``radius_m`` of a view's pixel of the named
-    category that is farther than ``radius_m`` from the named object — the head went to a same-category twin."""
-    points, near, shows = category_points(items, centres, radius_m)
-    spot = torch.tensor(located, dtype=points.dtype)  # (B, 2)
-    close = torch.linalg.vector_norm(points[..., :2] - spot[:, None, None, None], dim=-1) <= radius_m
-    return (close & ~near & shows).flatten(1).any(1).tolist()
-
-
-def category_pixels(dataset, rows: list[int], referred: list, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """(len(rows),) twice: :func:`item_category_pixels` of the samples ``rows`` of ``dataset``, ``CHUNK`` at a time."""
-    near_counts, far_counts = [], []
+def twin_parts(
+    dataset, rows: list[int], referred: list, located: torch.Tensor, radius_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(len(rows),) three times for the samples ``rows`` of ``dataset`` (loaded and unprojected once, ``CHUNK`` at a
+    time): the pixels of the first named object's category within ``radius_m`` of its centre (the object seen), the
+    pixels of that category farther than that (a same-category twin in view), and whether the ``located`` point
+    (N, 2) agent x, y lies within ``radius_m`` of such a twin pixel — the head went to the twin."""
+    seen: list[int] = []
+    beyond: list[int] = []
+    at_twin: list[bool] = []
     for start in range(0, len(rows), CHUNK):
         chunk = rows[start : start + CHUNK]
-        near, far = item_category_pixels([dataset[k] for k in chunk], [referred[k][0] for k in chunk], radius_m)
-        near_counts += near
-        far_counts += far
-    return np.asarray(near_counts), np.asarray(far_counts)
-
-
-def on_twin(dataset, rows: list[int], referred: list, located: torch.Tensor, radius_m: float) -> np.ndarray:
-    """(len(rows),) bool: :func:`item_on_twin` of the samples ``rows`` of ``dataset``, ``CHUNK`` at a time."""
-    hits: list[bool] = []
-    for start in range(0, len(rows), CHUNK):
-        chunk = rows[start : start + CHUNK]
-        items = [dataset[k] for k in chunk]
-        hits += item_on_twin(items, [referred[k][0] for k in chunk], located[chunk].tolist(), radius_m)
-    return np.asarray(hits, dtype=bool)
+        points, near, shows = category_points([dataset[k] for k in chunk], [referred[k][0] for k in chunk], radius_m)
+        twin = ~near & shows
+        spot = located[chunk].to(points.dtype)  # (B, 2)
+        close = torch.linalg.vector_norm(points[..., :2] - spot[:, None, None, None], dim=-1) <= radius_m
+        seen += (near & shows).flatten(1).sum(1).tolist()
+        beyond += twin.flatten(1).sum(1).tolist()
+        at_twin += (close & twin).flatten(1).any(1).tolist()
+    return np.asarray(seen), np.asarray(beyond), np.asarray(at_twin, dtype=bool)
 
 
 def swap_same_category(dataset, rows: list[int]) -> np.ndarray:
@@ -171,9 +163,9 @@ def main() -> None:
     rows, within = located_hits(result["located"], referred, 1.0)  # the samples that name an object: landmark
     located = within.numpy()
     hits = per_sample(result["pred"][rows], result["target"][rows], result["traversable"][rows], module.grid)
-    seen, twin_pixels = category_pixels(dataset, rows, referred, args.radius)
+    seen, twin_pixels, at_twin = twin_parts(dataset, rows, referred, result["located"], args.radius)
     twin = twin_pixels > 0
-    went_to_twin = on_twin(dataset, rows, referred, result["located"], args.radius) & ~located
+    went_to_twin = at_twin & ~located
     everything = np.ones(len(rows), dtype=bool)
     report: dict[str, object] = {
         "checkpoint": str(args.checkpoint),

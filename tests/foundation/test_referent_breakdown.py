@@ -11,7 +11,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from referent_breakdown import category_pixels, named_category, on_twin, summary, swap_same_category, swap_summary
+from referent_breakdown import named_category, summary, swap_same_category, swap_summary, twin_parts
 
 from beacon.data.construction import CATEGORY_NAMES
 
@@ -43,7 +43,7 @@ def _item(instruction: str, category: np.ndarray, depth: np.ndarray) -> dict:
     }
 
 
-def test_category_pixels_count_the_named_category_with_depth_near_the_object_and_beyond():
+def test_twin_parts_count_the_named_category_with_depth_near_the_object_and_beyond():
     category = np.zeros((4, 4), dtype=np.uint8)
     category[:, :2] = _number("chair")
     category[:, 2:] = _number("table")
@@ -51,27 +51,28 @@ def test_category_pixels_count_the_named_category_with_depth_near_the_object_and
     depth[0, 0] = 0.0  # a chair pixel without depth
     dataset = [_item("stand behind the brown chair", category, depth), _item("go past the table", category, depth)]
     near = [[[2.0, 0.0]], [[2.0, 0.0]]]
+    nowhere = torch.full((2, 2), 50.0)  # where the head points does not change the pixel counts
     # every pixel lies at 2 m ahead, within 2 m of the agent's side: a 3 m radius reaches them all
-    seen, beyond = category_pixels(dataset, [0, 1], near, 3.0)
+    seen, beyond, _ = twin_parts(dataset, [0, 1], near, nowhere, 3.0)
     assert seen.tolist() == [7, 8] and beyond.tolist() == [0, 0]
     far = [[[-5.0, 0.0]], [[-5.0, 0.0]]]
-    seen, beyond = category_pixels(dataset, [0, 1], far, 3.0)
+    seen, beyond, _ = twin_parts(dataset, [0, 1], far, nowhere, 3.0)
     assert seen.tolist() == [0, 0] and beyond.tolist() == [7, 8]  # the same pixels, now another piece's
-    assert category_pixels(dataset, [1], near, 3.0)[0].tolist() == [8]  # rows index the dataset
+    assert twin_parts(dataset, [1], near, nowhere, 3.0)[0].tolist() == [8]  # rows index the dataset
 
 
-def test_on_twin_says_whether_the_located_point_is_at_another_piece_of_the_named_category():
+def test_twin_parts_say_whether_the_located_point_is_at_another_piece_of_the_named_category():
     category = np.zeros((4, 4), dtype=np.uint8)
     category[:, :2] = _number("chair")
     depth = np.full((4, 4), 2.0)  # every pixel 2 m ahead, within 3 m of (2, 0)
     dataset = [_item("stand behind the brown chair", category, depth)] * 3
     far = [[[-5.0, 0.0]]] * 3  # the named chair elsewhere: the pixels in view are a twin
     located = torch.tensor([[2.0, 0.0], [-5.0, 0.0], [2.0, 9.0]])  # at the twin, at the named chair, at nothing
-    assert on_twin(dataset, [0, 1, 2], far, located, 3.0).tolist() == [True, False, False]
+    assert twin_parts(dataset, [0, 1, 2], far, located, 3.0)[2].tolist() == [True, False, False]
     near = [[[2.0, 0.0]]] * 3  # the pixels in view are the named chair itself: no twin to go to
-    assert on_twin(dataset, [0, 1, 2], near, located, 3.0).tolist() == [False, False, False]
+    assert twin_parts(dataset, [0, 1, 2], near, located, 3.0)[2].tolist() == [False, False, False]
     no_chair = [_item("stand behind the brown chair", np.zeros((4, 4), dtype=np.uint8), depth)]
-    assert on_twin(no_chair, [0], far, located, 3.0).tolist() == [False]  # nothing of the category in view
+    assert twin_parts(no_chair, [0], far, located, 3.0)[2].tolist() == [False]  # nothing of the category in view
 
 
 def test_summary_matches_a_count_by_hand():
