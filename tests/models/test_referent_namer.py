@@ -105,3 +105,37 @@ def test_region_bce_adds_the_naming_cross_entropy_over_the_landmark_samples_alon
         loss(HeadOutput("heatmap", logits=logits), batch)
     with pytest.raises(ValueError, match="naming_weight"):
         RegionBCELoss(naming_weight=-1.0)
+
+
+def test_name_from_reference_reads_the_first_reference_vector_and_trains_the_pooling_not_the_cells() -> None:
+    torch.manual_seed(4)
+    build = NAMING_FUSIONS["referent"]
+    plain, naming = build().eval(), build(name_referent=True, name_from="reference").eval()
+    missing, unexpected = naming.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and all(key.startswith("namer.") for key in missing)
+    bev, nav = torch.randn(2, 8, GRID.size, GRID.size), torch.randn(2, 16)
+    hidden, mask = torch.randn(2, 5, 16), torch.tensor([[True] * 5, [True, True, True, False, True]])
+    seen = {}
+    naming.reference.register_forward_hook(lambda _m, _i, out: seen.__setitem__("reference", out))
+    out = naming(bev, nav, hidden, mask)
+    with torch.no_grad():
+        expected = plain(bev, nav, hidden, mask)
+    torch.testing.assert_close(out.logits, expected.logits, rtol=0, atol=0)
+    first = seen["reference"][:, 0].detach()  # (B, c): the vector matched against the cells for referent 1
+    normed = (first - first.mean(-1, keepdim=True)) / torch.sqrt(first.var(-1, unbiased=False, keepdim=True) + 1e-5)
+    for k, readout in enumerate((naming.namer.category, naming.namer.colour)):
+        assert readout.in_features == first.shape[-1]
+        torch.testing.assert_close(
+            out.named[k], (normed @ readout.weight.T + readout.bias).detach(), atol=1e-5, rtol=1e-5
+        )
+    with torch.no_grad():  # another scene, the same words: the same naming; other words: another
+        torch.testing.assert_close(naming(torch.randn_like(bev), nav, hidden, mask).named[1], out.named[1])
+        assert not torch.allclose(naming(bev, nav, torch.randn_like(hidden), mask).named[1], out.named[1])
+    (out.named[0].sum() + out.named[1].sum()).backward()
+    reached = {name for name, p in naming.named_parameters() if p.grad is not None and p.grad.abs().sum() > 0}
+    assert {"pool_queries.weight", "reference.weight", "namer.colour.weight"} <= reached
+    assert not reached & {"cells.0.weight", "keys.weight", "film.weight", "out.weight"}
+    with pytest.raises(ValueError, match="name_from"):
+        build(name_referent=True, name_from="keys")
+    with pytest.raises(ValueError, match="needs name_referent"):
+        build(name_from="reference")

@@ -12,6 +12,7 @@ match_scale: null         # the referent match's logit scale; null: 1/sqrt(chann
 nav_guess: false          # a guess of the target's cell read off [NAV] (see guess_from), drawn as one more referent
 guess_from: nav           # what the guess reads: nav, or nav_and_tokens (and the mean of the instruction's token states)
 name_referent: false      # [NAV] names the first referred object's words, for loss.naming_weight only
+name_from: nav            # what the naming reads: nav, or reference (the first reference vector, matched to the cells)
 offset_guess: false       # the target's offset from the first referent read off [NAV], drawn at it (loss.offset_weight)
 offset_sigma_m: 0.5       # the width of the Gaussian that draws the offset's point on the cells
 pool_heads: 1             # attention heads pooling each reference vector from the token states (each its share of channels)

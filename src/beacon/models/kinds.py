@@ -107,8 +107,9 @@ class FusionOutput:
     """A fusion's logits (B, G, G) with what it located on the way, for losses that supervise it: ``referent``, the
     named objects; ``guess``, where the target itself is, read off [NAV] alone (a one-slot :class:`Referent`);
     ``named``, the first named object's category (B, K) and colour (B, C + 1, the last for none) logits read off
-    [NAV] alone; ``offset``, the target's offset (B, 2) metres along and across the agent→first-referent direction,
-    read off [NAV] alone."""
+    [NAV] alone (``fusion=referent`` with ``name_from=reference``: off its first reference vector alone);
+    ``offset``, the target's offset (B, 2) metres along and across the agent→first-referent direction, read off
+    [NAV] alone."""
 
     logits: torch.Tensor
     referent: Referent | None = None

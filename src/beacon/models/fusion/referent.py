@@ -29,10 +29,11 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
 5. [cell features, coordinates, referent channels, NAV→BEV map] → 3×3 convolutions with ``dilations`` (the first
    FiLM-modulated by [NAV]) → 1×1 → logits, upsampled bilinearly to G.
 
-With ``name_referent`` (a training aid that leaves the logits as they are, as the paper's decoder's): linear maps of
-the LayerNormed [NAV] state to the catalogue's categories and colours (``FusionOutput.named``) for
-``loss.naming_weight``, so that [NAV] — which sets the pooling queries, the FiLM and the guess — keeps the words
-of the object the instruction names.
+With ``name_referent`` (a training aid that leaves the logits as they are, as the paper's decoder's): linear maps to
+the catalogue's categories and colours (``FusionOutput.named``) for ``loss.naming_weight``, read off what
+``name_from`` says: the LayerNormed [NAV] state (``"nav"``), so that [NAV] — which sets the pooling queries, the FiLM
+and the guess — keeps the words of the object the instruction names; or the LayerNormed first reference vector r_1
+(``"reference"``), so that the vector matched against the cells keeps them.
 """
 
 from __future__ import annotations
@@ -53,15 +54,17 @@ from beacon.registry import register
 REFERENT_CHANNELS = 4
 #: What the nav guess reads: the [NAV] state, or it and the mean of the instruction's token states.
 GUESS_INPUTS = ("nav", "nav_and_tokens")
+#: What the naming aid reads: the [NAV] state, or the first reference vector.
+NAMING_INPUTS = ("nav", "reference")
 
 
 @register("fusion", "referent")
 class ReferentFusion(nn.Module):
     """bev (B, C, G, G), nav (B, D), hidden (B, T, D), hidden_mask (B, T) bool (instruction tokens and [NAV])
     -> :class:`FusionOutput` (logits (B, G, G), the :class:`Referent` distributions, which ``loss.referent_weight``
-    can supervise, with ``nav_guess`` the guess (B, 1, S²) that ``loss.guess_weight`` can, and with ``name_referent``
-    the named logits for ``loss.naming_weight``, with ``offset_guess`` the offset (B, 2) for ``loss.offset_weight``).
-    ``locate`` returns the referent distributions and positions. See the module docstring."""
+    can supervise, with ``nav_guess`` the guess (B, 1, S²) that ``loss.guess_weight`` can, with ``name_referent`` the
+    named logits (read off ``name_from``) for ``loss.naming_weight``, with ``offset_guess`` the offset (B, 2) for
+    ``loss.offset_weight``). ``locate`` returns the referent distributions and positions. See the module docstring."""
 
     #: It always returns where it locates the named objects (``loss.referent_weight`` may supervise them).
     locates_referents = True
@@ -86,6 +89,7 @@ class ReferentFusion(nn.Module):
         offset_guess: bool = False,
         offset_sigma_m: float = 0.5,
         pool_heads: int = 1,
+        name_from: str = "nav",
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -101,11 +105,15 @@ class ReferentFusion(nn.Module):
             raise ValueError(f"guess_from must be one of {GUESS_INPUTS}, got {guess_from!r}")
         if guess_from != "nav" and not nav_guess:
             raise ValueError(f"guess_from={guess_from!r} needs nav_guess=true: there is no guess to read it")
+        if name_from not in NAMING_INPUTS:
+            raise ValueError(f"name_from must be one of {NAMING_INPUTS}, got {name_from!r}")
+        if name_from != "nav" and not name_referent:
+            raise ValueError(f"name_from={name_from!r} needs name_referent=true: there is no naming to read it")
         if pool_heads < 1 or channels % pool_heads:
             raise ValueError(f"pool_heads must be ≥ 1 and divide channels {channels}, got {pool_heads}")
         if offset_sigma_m <= 0:
             raise ValueError(f"offset_sigma_m must be > 0, got {offset_sigma_m}")
-        self.guess_from, self.offset_sigma_m = guess_from, float(offset_sigma_m)
+        self.guess_from, self.name_from, self.offset_sigma_m = guess_from, name_from, float(offset_sigma_m)
         coords = coordinate_channels(grid, work_size)
         self.register_buffer("coords", coords, persistent=False)
         self.register_buffer("centres", cell_centres(grid, work_size), persistent=False)
@@ -118,7 +126,7 @@ class ReferentFusion(nn.Module):
         self.nav_to_bev = NavToBEV(nav_dim, work_size, nav_channels, nav_start_size)
         guess_inputs = nav_dim * (1 + (guess_from == "nav_and_tokens"))
         self.guess = nn.Linear(guess_inputs, work_size * work_size) if nav_guess else None
-        self.namer = ReferentNamer(nav_dim) if name_referent else None
+        self.namer = ReferentNamer(nav_dim if name_from == "nav" else channels) if name_referent else None
         self.offset = nn.Linear(nav_dim, 2) if offset_guess else None
         drawn = referents + bool(nav_guess) + bool(offset_guess)
         width = channels + 5 + REFERENT_CHANNELS * drawn + nav_channels
@@ -143,11 +151,19 @@ class ReferentFusion(nn.Module):
         self, cells: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """cells (B, c, S, S) -> log_p (B, R, S²) log-distributions over the cells, mu (B, R, 2) metres."""
-        batch, channels = cells.shape[:2]
+        return self.match(cells, self.reference_vectors(nav, hidden, hidden_mask))
+
+    def reference_vectors(self, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor) -> torch.Tensor:
+        """nav (B, D), hidden (B, T, D), hidden_mask (B, T) -> the reference vectors (B, R, c), attention-pooled from
+        the LayerNormed token states with queries from the LayerNormed [NAV]."""
         text = self.text_norm(hidden)
-        queries = self.pool_queries(self.text_norm(nav)).view(batch, self.referents, channels)
+        queries = self.pool_queries(self.text_norm(nav)).view(len(nav), self.referents, -1)
         pooled, _ = self.pool(queries, text, text, key_padding_mask=~hidden_mask.bool(), need_weights=False)
-        reference = self.reference(pooled)  # (B, R, c)
+        return self.reference(pooled)
+
+    def match(self, cells: torch.Tensor, reference: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """cells (B, c, S, S), reference (B, R, c) -> log_p (B, R, S²) (a softmax over the cells of the dot products
+        times ``match_scale``), mu (B, R, 2) metres."""
         keys = self.keys(cells).flatten(2)  # (B, c, S²)
         # float32 under autocast too: the distributions over the cells and the losses taken on them
         log_p = torch.log_softmax(self.match_scale * (reference @ keys).float(), dim=-1)
@@ -184,7 +200,8 @@ class ReferentFusion(nn.Module):
     ) -> FusionOutput:
         cells = self.encode_cells(bev)
         coords = self.coords.to(cells.dtype).expand(len(bev), -1, -1, -1)
-        log_p, mu = self.locate(cells, nav, hidden, hidden_mask)
+        reference = self.reference_vectors(nav, hidden, hidden_mask)
+        log_p, mu = self.match(cells, reference)
         drawn = [cells, coords, self.referent_channels(log_p.exp(), mu)]
         nav_normed = self.text_norm(nav)
         guess = None
@@ -209,5 +226,7 @@ class ReferentFusion(nn.Module):
         logits = self.out(x)
         if self.work_size != self.grid_size:
             logits = nn.functional.interpolate(logits, size=self.grid_size, mode="bilinear", align_corners=False)
-        named = None if self.namer is None else self.namer(nav)
+        named = None
+        if self.namer is not None:
+            named = self.namer(nav if self.name_from == "nav" else reference[:, 0])
         return FusionOutput(logits[:, 0], Referent(log_p, self.centres), guess, named, offset)

@@ -1,4 +1,5 @@
-"""Naming the first referred object from [NAV]: the readout ``fusion.name_referent`` adds for ``loss.naming_weight``."""
+"""Naming the first referred object from a vector ([NAV], or a fusion's reference vector): the readout
+``fusion.name_referent`` adds for ``loss.naming_weight``."""
 
 from __future__ import annotations
 
@@ -21,15 +22,15 @@ def reference_classes(instruction: str) -> tuple[int, int]:
 
 
 class ReferentNamer(nn.Module):
-    """nav (B, D) -> (category logits (B, K), colour logits (B, C + 1)): linear maps of LayerNorm(F_NAV), in
-    float32 under autocast too (the cross-entropy is taken on them)."""
+    """vector (B, W) -> (category logits (B, K), colour logits (B, C + 1)): linear maps of its LayerNorm, in float32
+    under autocast too (the cross-entropy is taken on them)."""
 
-    def __init__(self, nav_dim: int) -> None:
+    def __init__(self, width: int) -> None:
         super().__init__()
-        self.norm = nn.LayerNorm(nav_dim)
-        self.category = nn.Linear(nav_dim, len(CATEGORY_CLASSES))
-        self.colour = nn.Linear(nav_dim, len(COLOUR_CLASSES))
+        self.norm = nn.LayerNorm(width)
+        self.category = nn.Linear(width, len(CATEGORY_CLASSES))
+        self.colour = nn.Linear(width, len(COLOUR_CLASSES))
 
-    def forward(self, nav: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        normed = self.norm(nav)
+    def forward(self, vector: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        normed = self.norm(vector)
         return self.category(normed).float(), self.colour(normed).float()
