@@ -405,6 +405,24 @@ def test_the_offset_from_the_referent_reaches_the_loss_through_the_head_on_a_rea
         build_model(compose(["experiment=full", "model.loss.offset_weight=1.0"]).model, GRID)
 
 
+def test_the_keys_naming_reaches_the_loss_and_f_bev_through_the_head_on_a_real_batch(tiny_train) -> None:
+    torch.manual_seed(0)
+    cfg = compose(["experiment=full_guess", "model.fusion.name_keys=true", "model.loss.key_naming_weight=1.0"])
+    model = build_model(cfg.model, GRID)
+    landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:3]
+    real_batch = collate([tiny_train[k] for k in landmarks])
+    output = model(real_batch).head
+    terms = model.loss.terms(output, real_batch)
+    assert set(terms) == {"region", "referent", "guess", "key_naming"} and terms["key_naming"] > 0
+    terms["key_naming"].backward()
+    fusion = model.head.fusion
+    assert fusion.key_namer.colour.weight.grad.abs().sum() > 0
+    assert fusion.keys.weight.grad.abs().sum() > 0 and fusion.cells[0].weight.grad.abs().sum() > 0
+    assert fusion.out.weight.grad is None and fusion.reference.weight.grad is None  # the keys' side alone
+    with pytest.raises(CompositionError, match="name_keys"):
+        build_model(compose(["experiment=full_guess", "model.loss.key_naming_weight=1.0"]).model, GRID)
+
+
 def test_under_bf16_autocast_the_decoder_runs_in_bf16_and_the_cell_distributions_and_losses_in_float32(
     tiny_train,
 ) -> None:

@@ -11,7 +11,7 @@ from beacon.geometry import BEVGrid
 from beacon.models.fusion.convfuser import ConvFuserDecoder
 from beacon.models.fusion.referent import ReferentFusion
 from beacon.models.fusion.referent_namer import COLOUR_CLASSES, reference_classes
-from beacon.models.kinds import FusionOutput, HeadOutput
+from beacon.models.kinds import FusionOutput, HeadOutput, Referent
 from beacon.models.loss.region_bce import RegionBCELoss
 from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS, first_reference
 
@@ -139,3 +139,66 @@ def test_name_from_reference_reads_the_first_reference_vector_and_trains_the_poo
         build(name_referent=True, name_from="keys")
     with pytest.raises(ValueError, match="needs name_referent"):
         build(name_from="reference")
+
+
+def test_name_keys_reads_every_cells_key_and_leaves_the_logits_as_they_are() -> None:
+    torch.manual_seed(5)
+    build = NAMING_FUSIONS["referent"]
+    plain, naming = build().eval(), build(name_keys=True).eval()
+    missing, unexpected = naming.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and missing and all(key.startswith("key_namer.") for key in missing)
+    bev, nav = torch.randn(2, 8, GRID.size, GRID.size), torch.randn(2, 16)
+    hidden, mask = torch.randn(2, 5, 16), torch.ones(2, 5, dtype=torch.bool)
+    seen = {}
+    naming.keys.register_forward_hook(lambda _m, _i, out: seen.__setitem__("keys", out))
+    with torch.no_grad():
+        out, expected = naming(bev, nav, hidden, mask), plain(bev, nav, hidden, mask)
+    torch.testing.assert_close(out.logits, expected.logits, rtol=0, atol=0)
+    torch.testing.assert_close(out.referent.log_p, expected.referent.log_p, rtol=0, atol=0)
+    assert expected.key_named is None
+    category, colour = out.key_named
+    assert category.shape == (2, 16 * 16, len(CATEGORIES)) and colour.shape == (2, 16 * 16, len(COLOURS) + 1)
+    keys = seen["keys"]  # (B, c, S, S); cell (row i, column j) is entry i·S + j
+    for b, i, j in ((0, 0, 0), (1, 3, 11), (1, 15, 2)):
+        key = keys[b, :, i, j]
+        normed = (key - key.mean()) / torch.sqrt(key.var(unbiased=False) + 1e-5)
+        for k, readout in enumerate((naming.key_namer.category, naming.key_namer.colour)):
+            by_hand = normed @ readout.weight.T + readout.bias
+            torch.testing.assert_close(out.key_named[k][b, i * 16 + j], by_hand, atol=1e-5, rtol=1e-5)
+
+
+def test_key_naming_takes_the_cell_nearest_the_first_referred_object_on_landmark_samples_in_the_grid() -> None:
+    torch.manual_seed(6)
+    centres = torch.tensor([[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]])  # four cells
+    named = (torch.randn(4, 4, len(CATEGORIES)), torch.randn(4, 4, len(COLOURS) + 1))
+    batch = {
+        "region_mask": torch.zeros(4, 2, 2, dtype=torch.bool),
+        "family": ["landmark", "ego", "landmark", "landmark"],
+        "instruction": [
+            "stand behind the brown chair",
+            "turn left and walk 2 meters",
+            "walk between the lamp and the red table",
+            "go in front of the sofa",
+        ],
+        # sample 0 nearest cell 2 (+x, −y); sample 2's first object nearest cell 1; sample 3's outside the grid
+        "referred_xy": [[[0.8, -0.7]], [], [[-0.4, 0.3], [1.0, 1.0]], [[9.0, 0.0]]],
+    }
+    logits = torch.zeros(4, 2, 2)
+
+    def nll(row: torch.Tensor, k: int) -> float:
+        return -(row[k].item() - math.log(row.exp().sum().item()))
+
+    chair, lamp = CATEGORY_NAMES.index("chair"), CATEGORY_NAMES.index("lamp")
+    brown, none = list(COLOURS).index("brown"), len(COLOURS)
+    expected = (nll(named[0][0, 2], chair) + nll(named[0][2, 1], lamp)) / 2 + (
+        nll(named[1][0, 2], brown) + nll(named[1][2, 1], none)
+    ) / 2
+    loss = RegionBCELoss(key_naming_weight=2.0, grid_extent_m=3.2)
+    output = HeadOutput("heatmap", logits=logits, referent=Referent(torch.zeros(4, 2, 4), centres), key_named=named)
+    terms = loss.terms(output, batch)
+    assert set(terms) == {"region", "key_naming"}
+    assert terms["key_naming"].item() == pytest.approx(2.0 * expected, rel=1e-5)
+    outside = {**batch, "family": ["ego", "ego", "ego", "landmark"]}
+    assert loss.terms(output, outside)["key_naming"].item() == 0.0
+    with pytest.raises(ValueError, match="name_keys"):
+        loss(HeadOutput("heatmap", logits=logits), batch)

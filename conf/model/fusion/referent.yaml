@@ -13,6 +13,7 @@ nav_guess: false          # a guess of the target's cell read off [NAV] (see gue
 guess_from: nav           # what the guess reads: nav, or nav_and_tokens (and the mean of the instruction's token states)
 name_referent: false      # [NAV] names the first referred object's words, for loss.naming_weight only
 name_from: nav            # what the naming reads: nav, or reference (the first reference vector, matched to the cells)
+name_keys: false          # every cell's key names its category and colour; the loss takes the referred object's cell (loss.key_naming_weight)
 offset_guess: false       # the target's offset from the first referent read off [NAV], drawn at it (loss.offset_weight)
 offset_sigma_m: 0.5       # the width of the Gaussian that draws the offset's point on the cells
 pool_heads: 1             # attention heads pooling each reference vector from the token states (each its share of channels)

@@ -14,3 +14,6 @@ naming_weight: 0.0
 # Beyond the paper, off: > 0 adds that times the smooth-L1 of the fusion's offset of the target from the first
 # referred object, in its agent→object frame (needs model.fusion.offset_guess; src/beacon/models/loss/referent_offset.py).
 offset_weight: 0.0
+# Beyond the paper, off: > 0 adds that times the same naming cross-entropy read off the fusion's key at the cell of
+# the first referred object, on the landmark samples (needs model/fusion=referent with model.fusion.name_keys).
+key_naming_weight: 0.0

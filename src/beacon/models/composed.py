@@ -128,6 +128,7 @@ AIDED_LOSS_WEIGHTS = (
     ("guess_weight", "nav_guess", "guesses the target", "model/fusion=referent or convfuser"),
     ("naming_weight", "name_referent", "names the referent from [NAV]", "convfuser or referent"),
     ("offset_weight", "offset_guess", "reads the target's offset from the referent", "referent"),
+    ("key_naming_weight", "name_keys", "names its keys", "referent"),
 )
 
 

@@ -109,13 +109,15 @@ class FusionOutput:
     ``named``, the first named object's category (B, K) and colour (B, C + 1, the last for none) logits read off
     [NAV] alone (``fusion=referent`` with ``name_from=reference``: off its first reference vector alone);
     ``offset``, the target's offset (B, 2) metres along and across the agent→first-referent direction, read off
-    [NAV] alone."""
+    [NAV] alone; ``key_named``, the same category (B, S², K) and colour (B, S², C + 1) logits read off every working
+    cell's key (``fusion=referent`` with ``name_keys``)."""
 
     logits: torch.Tensor
     referent: Referent | None = None
     guess: Referent | None = None
     named: tuple[torch.Tensor, torch.Tensor] | None = None
     offset: torch.Tensor | None = None
+    key_named: tuple[torch.Tensor, torch.Tensor] | None = None
 
 
 @runtime_checkable
@@ -134,7 +136,8 @@ class HeadOutput:
     """What a head predicts: a heatmap (``logits`` (B, G, G)) or a point (``xy`` (B, 2) agent-frame metres);
     ``referent`` when the fusion located the referred objects and ``guess`` (log_p (B, 1, S²)) when it guessed the
     target from [NAV], each a :class:`Referent` as in :class:`FusionOutput`; ``named`` when it named the referent
-    and ``offset`` when it read the target's offset from the referent off [NAV] (:class:`FusionOutput`'s)."""
+    and ``offset`` when it read the target's offset from the referent off [NAV], ``key_named`` when it named every
+    cell's key (:class:`FusionOutput`'s)."""
 
     kind: str
     logits: torch.Tensor | None = None
@@ -143,6 +146,7 @@ class HeadOutput:
     guess: Referent | None = None
     named: tuple[torch.Tensor, torch.Tensor] | None = None
     offset: torch.Tensor | None = None
+    key_named: tuple[torch.Tensor, torch.Tensor] | None = None
 
     def probability(self) -> torch.Tensor | None:
         """The affordance heatmap σ(logits) (B, G, G) in float32; None for a point head."""

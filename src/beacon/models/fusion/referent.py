@@ -33,7 +33,10 @@ With ``name_referent`` (a training aid that leaves the logits as they are, as th
 the catalogue's categories and colours (``FusionOutput.named``) for ``loss.naming_weight``, read off what
 ``name_from`` says: the LayerNormed [NAV] state (``"nav"``), so that [NAV] — which sets the pooling queries, the FiLM
 and the guess — keeps the words of the object the instruction names; or the LayerNormed first reference vector r_1
-(``"reference"``), so that the vector matched against the cells keeps them.
+(``"reference"``), so that the vector matched against the cells keeps them. With ``name_keys`` (the same kind of
+aid, on the other side of the match): the same readouts of every working cell's LayerNormed key
+(``FusionOutput.key_named``) for ``loss.key_naming_weight``, which takes them at the first referred object's cell, so
+that the keys — and F_BEV under them — keep the words the reference asks for.
 """
 
 from __future__ import annotations
@@ -63,8 +66,9 @@ class ReferentFusion(nn.Module):
     """bev (B, C, G, G), nav (B, D), hidden (B, T, D), hidden_mask (B, T) bool (instruction tokens and [NAV])
     -> :class:`FusionOutput` (logits (B, G, G), the :class:`Referent` distributions, which ``loss.referent_weight``
     can supervise, with ``nav_guess`` the guess (B, 1, S²) that ``loss.guess_weight`` can, with ``name_referent`` the
-    named logits (read off ``name_from``) for ``loss.naming_weight``, with ``offset_guess`` the offset (B, 2) for
-    ``loss.offset_weight``). ``locate`` returns the referent distributions and positions. See the module docstring."""
+    named logits (read off ``name_from``) for ``loss.naming_weight``, with ``name_keys`` every cell's (B, S², ·) for
+    ``loss.key_naming_weight``, with ``offset_guess`` the offset (B, 2) for ``loss.offset_weight``). ``locate``
+    returns the referent distributions and positions. See the module docstring."""
 
     #: It always returns where it locates the named objects (``loss.referent_weight`` may supervise them).
     locates_referents = True
@@ -90,6 +94,7 @@ class ReferentFusion(nn.Module):
         offset_sigma_m: float = 0.5,
         pool_heads: int = 1,
         name_from: str = "nav",
+        name_keys: bool = False,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -127,6 +132,7 @@ class ReferentFusion(nn.Module):
         guess_inputs = nav_dim * (1 + (guess_from == "nav_and_tokens"))
         self.guess = nn.Linear(guess_inputs, work_size * work_size) if nav_guess else None
         self.namer = ReferentNamer(nav_dim if name_from == "nav" else channels) if name_referent else None
+        self.key_namer = ReferentNamer(channels) if name_keys else None
         self.offset = nn.Linear(nav_dim, 2) if offset_guess else None
         drawn = referents + bool(nav_guess) + bool(offset_guess)
         width = channels + 5 + REFERENT_CHANNELS * drawn + nav_channels
@@ -164,7 +170,10 @@ class ReferentFusion(nn.Module):
     def match(self, cells: torch.Tensor, reference: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """cells (B, c, S, S), reference (B, R, c) -> log_p (B, R, S²) (a softmax over the cells of the dot products
         times ``match_scale``), mu (B, R, 2) metres."""
-        keys = self.keys(cells).flatten(2)  # (B, c, S²)
+        return self.match_keys(self.keys(cells).flatten(2), reference)
+
+    def match_keys(self, keys: torch.Tensor, reference: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """keys (B, c, S²), reference (B, R, c) -> log_p (B, R, S²), mu (B, R, 2) metres (see :meth:`match`)."""
         # float32 under autocast too: the distributions over the cells and the losses taken on them
         log_p = torch.log_softmax(self.match_scale * (reference @ keys).float(), dim=-1)
         return log_p, self.mean_position(log_p.exp())
@@ -201,7 +210,8 @@ class ReferentFusion(nn.Module):
         cells = self.encode_cells(bev)
         coords = self.coords.to(cells.dtype).expand(len(bev), -1, -1, -1)
         reference = self.reference_vectors(nav, hidden, hidden_mask)
-        log_p, mu = self.match(cells, reference)
+        keys = self.keys(cells).flatten(2)  # (B, c, S²)
+        log_p, mu = self.match_keys(keys, reference)
         drawn = [cells, coords, self.referent_channels(log_p.exp(), mu)]
         nav_normed = self.text_norm(nav)
         guess = None
@@ -229,4 +239,5 @@ class ReferentFusion(nn.Module):
         named = None
         if self.namer is not None:
             named = self.namer(nav if self.name_from == "nav" else reference[:, 0])
-        return FusionOutput(logits[:, 0], Referent(log_p, self.centres), guess, named, offset)
+        key_named = None if self.key_namer is None else self.key_namer(keys.transpose(1, 2))
+        return FusionOutput(logits[:, 0], Referent(log_p, self.centres), guess, named, offset, key_named)

@@ -22,8 +22,8 @@ def reference_classes(instruction: str) -> tuple[int, int]:
 
 
 class ReferentNamer(nn.Module):
-    """vector (B, W) -> (category logits (B, K), colour logits (B, C + 1)): linear maps of its LayerNorm, in float32
-    under autocast too (the cross-entropy is taken on them)."""
+    """vector (..., W) -> (category logits (..., K), colour logits (..., C + 1)): linear maps of its LayerNorm, in
+    float32 under autocast too (the cross-entropy is taken on them)."""
 
     def __init__(self, width: int) -> None:
         super().__init__()

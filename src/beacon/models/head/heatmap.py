@@ -39,6 +39,7 @@ class HeatmapHead(nn.Module):
                 guess=fused.guess,
                 named=fused.named,
                 offset=fused.offset,
+                key_named=fused.key_named,
             )
         return HeadOutput("heatmap", logits=fused)
 

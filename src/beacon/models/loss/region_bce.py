@@ -1,7 +1,8 @@
 """``loss=region_bce``: BCE of every BEV cell against the geodesic target region (paper §IV-D), plus, beyond the
 paper and off by default, the referent supervision of :mod:`beacon.models.loss.referent_cross_entropy`, the same
 cross-entropy for the fusion's guess of the target, a cross-entropy naming the referred object from [NAV], and the
-target's offset from the referred object (:mod:`beacon.models.loss.referent_offset`)."""
+target's offset from the referred object (:mod:`beacon.models.loss.referent_offset`), and the same naming read off
+the fusion's key at the referred object's cell."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from torch import nn
 
 from beacon.models.fusion.referent_namer import reference_classes
 from beacon.models.kinds import HeadOutput
-from beacon.models.loss.referent_cross_entropy import referent_loss
+from beacon.models.loss.referent_cross_entropy import referent_loss, referred_targets
 from beacon.models.loss.referent_offset import offset_loss
 from beacon.models.loss.terms import TermsLoss
 from beacon.registry import register
@@ -25,7 +26,9 @@ class RegionBCELoss(TermsLoss):
     (``fusion.nav_guess``) against ``target_xy``, on every sample of every family inside the grid; ``naming_weight``
     > 0 adds that times the cross-entropy of the fusion's naming of the first referred object from [NAV]
     (``fusion.name_referent``) against the category and the colour word of the landmark instructions (the sum of
-    the two, averaged over the batch's landmark samples; 0 in a batch without one); ``offset_weight`` > 0 adds that
+    the two, averaged over the batch's landmark samples; 0 in a batch without one); ``key_naming_weight`` > 0 adds
+    that times the same cross-entropy of the naming read off the key (``fusion.name_keys``) at the working cell
+    nearest the first referred object, on the landmark samples with it in the grid; ``offset_weight`` > 0 adds that
     times the smooth-L1 of the fusion's offset of the target from the first referent (``fusion.offset_guess``)
     against the true one, on the samples with a referred object in the grid."""
 
@@ -40,6 +43,7 @@ class RegionBCELoss(TermsLoss):
         guess_weight: float = 0.0,
         naming_weight: float = 0.0,
         offset_weight: float = 0.0,
+        key_naming_weight: float = 0.0,
     ) -> None:
         super().__init__()
         weights = dict(
@@ -47,6 +51,7 @@ class RegionBCELoss(TermsLoss):
             guess_weight=guess_weight,
             naming_weight=naming_weight,
             offset_weight=offset_weight,
+            key_naming_weight=key_naming_weight,
         )
         if min(weights.values()) < 0 or referent_sigma_m <= 0:
             raise ValueError(
@@ -54,12 +59,12 @@ class RegionBCELoss(TermsLoss):
                 f"{referent_sigma_m}"
             )
         self.pos_weight, self.referent_weight, self.guess_weight = pos_weight, referent_weight, guess_weight
-        self.naming_weight, self.offset_weight = naming_weight, offset_weight
+        self.naming_weight, self.offset_weight, self.key_naming_weight = naming_weight, offset_weight, key_naming_weight
         self.referent_sigma_m, self.grid_extent_m = referent_sigma_m, grid_extent_m
 
     def terms(self, output: HeadOutput, batch: dict) -> dict[str, torch.Tensor]:
-        """{"region": the BCE} and, when their weights are > 0, "referent", "guess", "naming" and "offset", each times
-        its weight."""
+        """{"region": the BCE} and, when their weights are > 0, "referent", "guess", "naming", "key_naming" and
+        "offset", each times its weight."""
         if output.kind != "heatmap":
             raise ValueError(f"loss=region_bce needs a heatmap head, got a {output.kind} head; use loss=point")
         logits = output.logits.float()  # the loss in float32 under autocast too
@@ -90,6 +95,15 @@ class RegionBCELoss(TermsLoss):
                     "loss.naming_weight > 0 needs a fusion that names the referent (model.fusion.name_referent=true)"
                 )
             terms["naming"] = self.naming_weight * naming_loss(output.named, batch)
+        if self.key_naming_weight > 0:
+            if output.key_named is None or output.referent is None:
+                raise ValueError(
+                    "loss.key_naming_weight > 0 needs a fusion that names its keys (model/fusion=referent with "
+                    "model.fusion.name_keys=true)"
+                )
+            referred = batch.get("referred_xy") or [None] * len(target)
+            extra = key_naming_loss(output.key_named, output.referent.cells, referred, batch, self.grid_extent_m)
+            terms["key_naming"] = self.key_naming_weight * extra
         if self.offset_weight > 0:
             if output.offset is None:
                 raise ValueError(
@@ -102,11 +116,13 @@ class RegionBCELoss(TermsLoss):
         return terms
 
 
-def naming_loss(named: tuple[torch.Tensor, torch.Tensor], batch: dict) -> torch.Tensor:
+def naming_loss(named: tuple[torch.Tensor, torch.Tensor], batch: dict, rows: list[int] | None = None) -> torch.Tensor:
     """Cross-entropy of the category (B, K) and colour (B, C + 1) logits against the first referred object's words,
-    summed, averaged over the landmark samples of the batch (``family``, ``instruction``); 0 without one."""
+    summed, averaged over ``rows`` (default: the landmark samples of the batch, ``family``; words from
+    ``instruction``); 0 without one."""
     category_logits, colour_logits = named
-    rows = [i for i, family in enumerate(batch["family"]) if family == "landmark"]
+    if rows is None:
+        rows = [i for i, family in enumerate(batch["family"]) if family == "landmark"]
     if not rows:
         return category_logits.sum() * 0.0
     labels = torch.tensor([reference_classes(batch["instruction"][i]) for i in rows], device=category_logits.device)
@@ -114,3 +130,21 @@ def naming_loss(named: tuple[torch.Tensor, torch.Tensor], batch: dict) -> torch.
     return nn.functional.cross_entropy(category_logits[rows], labels[:, 0]) + nn.functional.cross_entropy(
         colour_logits[rows], labels[:, 1]
     )
+
+
+def key_naming_loss(
+    key_named: tuple[torch.Tensor, torch.Tensor],
+    centres: torch.Tensor,
+    referred_xy: list,
+    batch: dict,
+    extent_m: float,
+) -> torch.Tensor:
+    """Per-cell category (B, S², K) and colour (B, S², C + 1) logits, the cells' centres (S², 2) metres -> the
+    :func:`naming_loss` of each landmark sample's logits at the cell nearest its first referred object, over the
+    landmark samples with one inside the grid; 0 without one."""
+    origins, inside = referred_targets(referred_xy, 1, extent_m)
+    rows = [i for i, family in enumerate(batch["family"]) if family == "landmark" and inside[i, 0]]
+    distance = torch.cdist(origins[:, 0].to(centres), centres)  # (B, S²)
+    cell = distance.argmin(dim=1).to(key_named[0].device)
+    picked = torch.arange(len(cell), device=cell.device)
+    return naming_loss((key_named[0][picked, cell], key_named[1][picked, cell]), batch, rows)
