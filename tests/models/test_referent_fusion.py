@@ -212,3 +212,23 @@ def test_pool_heads_split_the_channels_and_each_head_pools_the_tokens_by_its_own
     assert torch.allclose(seen["pooled"], expected, atol=1e-5)
     with pytest.raises(ValueError, match="pool_heads"):
         ReferentFusion(8, 16, 64, 6.4, 0.2, pool_heads=3)  # 64 channels do not split three ways
+
+
+def test_nav_reference_adds_a_linear_map_of_the_normed_nav_to_each_pooled_reference_vector() -> None:
+    torch.manual_seed(0)
+    plain = ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m).eval()
+    with_nav = ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, nav_reference=True).eval()
+    missing, unexpected = with_nav.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and sorted(missing) == ["nav_reference.bias", "nav_reference.weight"]
+    bev, nav, hidden, mask = _inputs()
+    with torch.no_grad():
+        pooled = plain.reference_vectors(nav, hidden, mask)  # (B, R, c)
+        got = with_nav.reference_vectors(nav, hidden, mask)
+        normed = (nav - nav.mean(-1, keepdim=True)) / torch.sqrt(nav.var(-1, unbiased=False, keepdim=True) + 1e-5)
+        normed = normed * with_nav.text_norm.weight + with_nav.text_norm.bias
+        for r in range(2):  # referent r reads rows r·c … (r + 1)·c − 1 of the map
+            rows = slice(r * 64, (r + 1) * 64)
+            by_hand = pooled[:, r] + normed @ with_nav.nav_reference.weight[rows].T + with_nav.nav_reference.bias[rows]
+            torch.testing.assert_close(got[:, r], by_hand, atol=1e-5, rtol=1e-5)
+        with_nav.nav_reference.weight.zero_(), with_nav.nav_reference.bias.zero_()
+        torch.testing.assert_close(with_nav(bev, nav, hidden, mask).logits, plain(bev, nav, hidden, mask).logits)

@@ -17,3 +17,4 @@ name_keys: false          # every cell's key names its category and colour; the 
 offset_guess: false       # the target's offset from the first referent read off [NAV], drawn at it (loss.offset_weight)
 offset_sigma_m: 0.5       # the width of the Gaussian that draws the offset's point on the cells
 pool_heads: 1             # attention heads pooling each reference vector from the token states (each its share of channels)
+nav_reference: false      # each reference vector plus a linear map of LayerNorm(F_NAV): the words [NAV] holds, with no attention

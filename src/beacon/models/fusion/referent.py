@@ -12,7 +12,8 @@ makes them explicit (what it was measured to do: experiments/grounding/README.md
    that one reference can gather a colour word and a category word at once); each is matched against every cell
    by a dot product times ``match_scale`` and a **softmax over the cells** gives a distribution p_r over where the
    referent is, and its mean position μ_r (metres). The scale sets how peaked p_r can get early in training
-   (default: the attention convention 1/√channels);
+   (default: the attention convention 1/√channels). With ``nav_reference``, each reference vector plus a linear map
+   of the LayerNormed [NAV] — a path from the words [NAV] holds that needs no head to attend to their tokens;
 3. for every cell and referent: p_r / max p_r, and the cell's offset from μ_r along the agent→μ_r direction and
    across it, and its length (÷ extent) — so "behind", "left of" and "between" become fixed patterns in the
    referents' frames;
@@ -95,6 +96,7 @@ class ReferentFusion(nn.Module):
         pool_heads: int = 1,
         name_from: str = "nav",
         name_keys: bool = False,
+        nav_reference: bool = False,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -128,6 +130,7 @@ class ReferentFusion(nn.Module):
         self.pool_queries = nn.Linear(nav_dim, referents * channels)
         self.pool = nn.MultiheadAttention(channels, pool_heads, kdim=nav_dim, vdim=nav_dim, batch_first=True)
         self.reference = nn.Linear(channels, channels)
+        self.nav_reference = nn.Linear(nav_dim, referents * channels) if nav_reference else None
         self.nav_to_bev = NavToBEV(nav_dim, work_size, nav_channels, nav_start_size)
         guess_inputs = nav_dim * (1 + (guess_from == "nav_and_tokens"))
         self.guess = nn.Linear(guess_inputs, work_size * work_size) if nav_guess else None
@@ -161,11 +164,15 @@ class ReferentFusion(nn.Module):
 
     def reference_vectors(self, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor) -> torch.Tensor:
         """nav (B, D), hidden (B, T, D), hidden_mask (B, T) -> the reference vectors (B, R, c), attention-pooled from
-        the LayerNormed token states with queries from the LayerNormed [NAV]."""
-        text = self.text_norm(hidden)
-        queries = self.pool_queries(self.text_norm(nav)).view(len(nav), self.referents, -1)
+        the LayerNormed token states with queries from the LayerNormed [NAV] (with ``nav_reference``, plus a linear
+        map of it)."""
+        text, nav_normed = self.text_norm(hidden), self.text_norm(nav)
+        queries = self.pool_queries(nav_normed).view(len(nav), self.referents, -1)
         pooled, _ = self.pool(queries, text, text, key_padding_mask=~hidden_mask.bool(), need_weights=False)
-        return self.reference(pooled)
+        reference = self.reference(pooled)
+        if self.nav_reference is not None:
+            reference = reference + self.nav_reference(nav_normed).view_as(reference)
+        return reference
 
     def match(self, cells: torch.Tensor, reference: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """cells (B, c, S, S), reference (B, R, c) -> log_p (B, R, S²) (a softmax over the cells of the dot products
