@@ -387,14 +387,19 @@ def test_the_naming_of_the_referent_reaches_the_loss_through_the_head_on_a_real_
         build_model(compose([f"experiment={experiment}", "model.loss.naming_weight=1.0"]).model, GRID)
 
 
-def test_the_offset_from_the_referent_reaches_the_loss_through_the_head_on_a_real_batch(tiny_train) -> None:
+def _terms_on_three_landmarks(tiny_train, overrides: list[str]):
+    """The model ``overrides`` compose, its head's output and its loss terms on the first three landmark samples."""
     torch.manual_seed(0)
-    cfg = compose(["experiment=full_guess", "model.fusion.offset_guess=true", "model.loss.offset_weight=1.0"])
-    model = build_model(cfg.model, GRID)
+    model = build_model(compose(overrides).model, GRID)
     landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:3]
     real_batch = collate([tiny_train[k] for k in landmarks])
     output = model(real_batch).head
-    terms = model.loss.terms(output, real_batch)
+    return model, output, model.loss.terms(output, real_batch)
+
+
+def test_the_offset_from_the_referent_reaches_the_loss_through_the_head_on_a_real_batch(tiny_train) -> None:
+    overrides = ["experiment=full_guess", "model.fusion.offset_guess=true", "model.loss.offset_weight=1.0"]
+    model, output, terms = _terms_on_three_landmarks(tiny_train, overrides)
     assert set(terms) == {"region", "referent", "guess", "offset"} and terms["offset"] > 0
     assert output.offset.shape == (3, 2)
     terms["offset"].backward()
@@ -406,13 +411,8 @@ def test_the_offset_from_the_referent_reaches_the_loss_through_the_head_on_a_rea
 
 
 def test_the_keys_naming_reaches_the_loss_and_f_bev_through_the_head_on_a_real_batch(tiny_train) -> None:
-    torch.manual_seed(0)
-    cfg = compose(["experiment=full_guess", "model.fusion.name_keys=true", "model.loss.key_naming_weight=1.0"])
-    model = build_model(cfg.model, GRID)
-    landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:3]
-    real_batch = collate([tiny_train[k] for k in landmarks])
-    output = model(real_batch).head
-    terms = model.loss.terms(output, real_batch)
+    overrides = ["experiment=full_guess", "model.fusion.name_keys=true", "model.loss.key_naming_weight=1.0"]
+    model, _output, terms = _terms_on_three_landmarks(tiny_train, overrides)
     assert set(terms) == {"region", "referent", "guess", "key_naming"} and terms["key_naming"] > 0
     terms["key_naming"].backward()
     fusion = model.head.fusion
