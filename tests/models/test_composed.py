@@ -15,6 +15,7 @@ from beacon.data.store import open_split
 from beacon.geometry import BEVGrid
 from beacon.inspect import describe
 from beacon.models.composed import CompositionError, build_model
+from beacon.sim.procedural.catalogue import CATEGORIES, COLOURS
 from tests import processes
 
 ABLATIONS = sorted(p.stem for p in (CONFIG_DIR / "ablation").glob("*.yaml"))
@@ -412,12 +413,17 @@ def test_the_offset_from_the_referent_reaches_the_loss_through_the_head_on_a_rea
 
 def test_the_keys_naming_reaches_the_loss_and_f_bev_through_the_head_on_a_real_batch(tiny_train) -> None:
     overrides = ["experiment=full_guess", "model.fusion.name_keys=true", "model.loss.key_naming_weight=1.0"]
-    model, _output, terms = _terms_on_three_landmarks(tiny_train, overrides)
+    model, output, terms = _terms_on_three_landmarks(tiny_train, overrides)
     assert set(terms) == {"region", "referent", "guess", "key_naming"} and terms["key_naming"] > 0
+    cells = model.head.fusion.work_size**2
+    assert output.key_named[0].shape == (3, cells, len(CATEGORIES))
+    assert output.key_named[1].shape == (3, cells, len(COLOURS) + 1)
     terms["key_naming"].backward()
     fusion = model.head.fusion
     assert fusion.key_namer.colour.weight.grad.abs().sum() > 0
     assert fusion.keys.weight.grad.abs().sum() > 0 and fusion.cells[0].weight.grad.abs().sum() > 0
+    bev_grads = [q.grad for q in model.bev_encoder.parameters() if q.grad is not None]
+    assert bev_grads and sum(g.abs().sum() for g in bev_grads) > 0  # the aid reaches F_BEV's encoder
     assert fusion.out.weight.grad is None and fusion.reference.weight.grad is None  # the keys' side alone
     with pytest.raises(CompositionError, match="name_keys"):
         build_model(compose(["experiment=full_guess", "model.loss.key_naming_weight=1.0"]).model, GRID)
@@ -429,7 +435,9 @@ def test_under_bf16_autocast_the_decoder_runs_in_bf16_and_the_cell_distributions
     """What trainer.precision=bf16-mixed does on a CPU: the convolutions in bf16, the softmaxes over the cells and
     every loss term in float32 (a bf16 log-distribution over 4096 cells, or a bf16 target, loses the answer)."""
     torch.manual_seed(0)
-    model = build_model(compose(["experiment=full_guess"]).model, GRID)
+    aids = ["model.fusion.name_referent=true", "model.fusion.name_from=reference", "model.loss.naming_weight=1.0"]
+    aids += ["model.fusion.name_keys=true", "model.loss.key_naming_weight=1.0", "model.fusion.nav_reference=true"]
+    model = build_model(compose(["experiment=full_guess", *aids]).model, GRID)
     landmarks = [k for k in range(len(tiny_train)) if tiny_train[k]["family"] == "landmark"][:2]
     batch = collate([tiny_train[k] for k in [*landmarks, 0, 1]])
     with torch.autocast("cpu", dtype=torch.bfloat16):
@@ -437,7 +445,9 @@ def test_under_bf16_autocast_the_decoder_runs_in_bf16_and_the_cell_distributions
         terms = model.loss.terms(head, batch)
     assert head.logits.dtype == torch.bfloat16  # the decoder did run in bf16
     assert head.referent.log_p.dtype == head.guess.log_p.dtype == torch.float32
-    assert set(terms) == {"region", "referent", "guess"} and all(t.dtype == torch.float32 for t in terms.values())
+    assert all(named.dtype == torch.float32 for named in (*head.named, *head.key_named))
+    assert set(terms) == {"region", "referent", "guess", "naming", "key_naming"}
+    assert all(t.dtype == torch.float32 for t in terms.values())
     p, region = torch.sigmoid(head.logits.float()), batch["region_mask"].float()
     bce = -(10.0 * region * torch.log(p) + (1 - region) * torch.log(1 - p)).mean()  # pos_weight 10
     torch.testing.assert_close(terms["region"], bce)

@@ -202,3 +202,19 @@ def test_key_naming_takes_the_cell_nearest_the_first_referred_object_on_landmark
     assert loss.terms(output, outside)["key_naming"].item() == 0.0
     with pytest.raises(ValueError, match="name_keys"):
         loss(HeadOutput("heatmap", logits=logits), batch)
+
+
+def test_with_nav_reference_the_naming_reads_the_reference_vector_with_the_nav_term_added() -> None:
+    torch.manual_seed(7)
+    fusion = NAMING_FUSIONS["referent"](name_referent=True, name_from="reference", nav_reference=True).eval()
+    bev, nav = torch.randn(2, 8, GRID.size, GRID.size), torch.randn(2, 16)
+    hidden, mask = torch.randn(2, 5, 16), torch.ones(2, 5, dtype=torch.bool)
+    seen = {}
+    fusion.reference.register_forward_hook(lambda _m, _i, out: seen.__setitem__("pooled", out))
+    with torch.no_grad():
+        out = fusion(bev, nav, hidden, mask)
+        nav_normed = fusion.text_norm(nav)
+        first = seen["pooled"][:, 0] + nav_normed @ fusion.nav_reference.weight[:64].T + fusion.nav_reference.bias[:64]
+        normed = (first - first.mean(-1, keepdim=True)) / torch.sqrt(first.var(-1, unbiased=False, keepdim=True) + 1e-5)
+        by_hand = normed @ fusion.namer.colour.weight.T + fusion.namer.colour.bias
+    torch.testing.assert_close(out.named[1], by_hand, atol=1e-5, rtol=1e-5)

@@ -10,11 +10,11 @@ nav_start_size: 8
 dilations: [1, 2, 4, 1]
 match_scale: null         # the referent match's logit scale; null: 1/sqrt(channels). 8 learns faster in the probe
 nav_guess: false          # a guess of the target's cell read off [NAV] (see guess_from), drawn as one more referent
-guess_from: nav           # what the guess reads: nav, or nav_and_tokens (and the mean of the instruction's token states)
-name_referent: false      # [NAV] names the first referred object's words, for loss.naming_weight only
+guess_from: nav           # what the guess reads: nav, or nav_and_tokens (and the mean of the instruction's tokens)
+name_referent: false      # name the first referred object's words, for loss.naming_weight only
 name_from: nav            # what the naming reads: nav, or reference (the first reference vector, matched to the cells)
-name_keys: false          # every cell's key names its category and colour; the loss takes the referred object's cell (loss.key_naming_weight)
+name_keys: false          # every cell's key names category and colour (loss.key_naming_weight: at the object)
 offset_guess: false       # the target's offset from the first referent read off [NAV], drawn at it (loss.offset_weight)
 offset_sigma_m: 0.5       # the width of the Gaussian that draws the offset's point on the cells
-pool_heads: 1             # attention heads pooling each reference vector from the token states (each its share of channels)
-nav_reference: false      # each reference vector plus a linear map of LayerNorm(F_NAV): the words [NAV] holds, with no attention
+pool_heads: 1             # attention heads pooling each reference vector from the tokens (each its share of channels)
+nav_reference: false      # each reference vector plus Linear(LayerNorm(F_NAV)): [NAV]'s words, no attention

@@ -9,10 +9,11 @@ referent_sigma_m: 0.4
 # (model.fusion.nav_guess) against the target's position.
 guess_weight: 0.0
 # Beyond the paper, off: > 0 adds that times the cross-entropy naming the first referred object's category and colour
-# from [NAV] on the landmark samples (needs model.fusion.name_referent).
+# on the landmark samples, read off [NAV] or the reference vector (needs model.fusion.name_referent; see name_from).
 naming_weight: 0.0
 # Beyond the paper, off: > 0 adds that times the smooth-L1 of the fusion's offset of the target from the first
-# referred object, in its agent→object frame (needs model.fusion.offset_guess; src/beacon/models/loss/referent_offset.py).
+# referred object, in its agent→object frame (needs model.fusion.offset_guess;
+# src/beacon/models/loss/referent_offset.py).
 offset_weight: 0.0
 # Beyond the paper, off: > 0 adds that times the same naming cross-entropy read off the fusion's key at the cell of
 # the first referred object, on the landmark samples (needs model/fusion=referent with model.fusion.name_keys).

@@ -126,7 +126,7 @@ def refuse_unknown_options(model_cfg: DictConfig) -> None:
 #: fusions that take it).
 AIDED_LOSS_WEIGHTS = (
     ("guess_weight", "nav_guess", "guesses the target", "model/fusion=referent or convfuser"),
-    ("naming_weight", "name_referent", "names the referent from [NAV]", "convfuser or referent"),
+    ("naming_weight", "name_referent", "names the first referred object", "convfuser or referent"),
     ("offset_weight", "offset_guess", "reads the target's offset from the referent", "referent"),
     ("key_naming_weight", "name_keys", "names its keys", "referent"),
 )

@@ -159,8 +159,9 @@ class ReferentFusion(nn.Module):
     def locate(
         self, cells: torch.Tensor, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """cells (B, c, S, S) -> log_p (B, R, S²) log-distributions over the cells, mu (B, R, 2) metres."""
-        return self.match(cells, self.reference_vectors(nav, hidden, hidden_mask))
+        """cells (B, c, S, S), nav (B, D), hidden (B, T, D), hidden_mask (B, T) -> log_p (B, R, S²)
+        log-distributions over the cells, mu (B, R, 2) metres: what ``forward`` locates."""
+        return self.match(self.keys(cells).flatten(2), self.reference_vectors(nav, hidden, hidden_mask))
 
     def reference_vectors(self, nav: torch.Tensor, hidden: torch.Tensor, hidden_mask: torch.Tensor) -> torch.Tensor:
         """nav (B, D), hidden (B, T, D), hidden_mask (B, T) -> the reference vectors (B, R, c), attention-pooled from
@@ -174,13 +175,9 @@ class ReferentFusion(nn.Module):
             reference = reference + self.nav_reference(nav_normed).view_as(reference)
         return reference
 
-    def match(self, cells: torch.Tensor, reference: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """cells (B, c, S, S), reference (B, R, c) -> log_p (B, R, S²) (a softmax over the cells of the dot products
+    def match(self, keys: torch.Tensor, reference: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """keys (B, c, S²), reference (B, R, c) -> log_p (B, R, S²) (a softmax over the cells of the dot products
         times ``match_scale``), mu (B, R, 2) metres."""
-        return self.match_keys(self.keys(cells).flatten(2), reference)
-
-    def match_keys(self, keys: torch.Tensor, reference: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """keys (B, c, S²), reference (B, R, c) -> log_p (B, R, S²), mu (B, R, 2) metres (see :meth:`match`)."""
         # float32 under autocast too: the distributions over the cells and the losses taken on them
         log_p = torch.log_softmax(self.match_scale * (reference @ keys).float(), dim=-1)
         return log_p, self.mean_position(log_p.exp())
@@ -218,7 +215,7 @@ class ReferentFusion(nn.Module):
         coords = self.coords.to(cells.dtype).expand(len(bev), -1, -1, -1)
         reference = self.reference_vectors(nav, hidden, hidden_mask)
         keys = self.keys(cells).flatten(2)  # (B, c, S²)
-        log_p, mu = self.match_keys(keys, reference)
+        log_p, mu = self.match(keys, reference)
         drawn = [cells, coords, self.referent_channels(log_p.exp(), mu)]
         nav_normed = self.text_norm(nav)
         guess = None

@@ -1,10 +1,13 @@
 """``loss=region_bce``: BCE of every BEV cell against the geodesic target region (paper §IV-D), plus, beyond the
 paper and off by default, the referent supervision of :mod:`beacon.models.loss.referent_cross_entropy`, the same
-cross-entropy for the fusion's guess of the target, a cross-entropy naming the referred object from [NAV], and the
-target's offset from the referred object (:mod:`beacon.models.loss.referent_offset`), and the same naming read off
-the fusion's key at the referred object's cell."""
+cross-entropy for the fusion's guess of the target, a cross-entropy naming the referred object (read off [NAV] or the
+fusion's first reference vector), the target's offset from the referred object
+(:mod:`beacon.models.loss.referent_offset`), and the same naming read off the fusion's key at the referred object's
+cell."""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import torch
 from torch import nn
@@ -24,9 +27,10 @@ class RegionBCELoss(TermsLoss):
     cross-entropy (needs a fusion that locates referents, ``fusion=referent``, and a dataset with ``referred_xy``);
     ``guess_weight`` > 0 adds that times the same cross-entropy of the fusion's guess of the target
     (``fusion.nav_guess``) against ``target_xy``, on every sample of every family inside the grid; ``naming_weight``
-    > 0 adds that times the cross-entropy of the fusion's naming of the first referred object from [NAV]
-    (``fusion.name_referent``) against the category and the colour word of the landmark instructions (the sum of
-    the two, averaged over the batch's landmark samples; 0 in a batch without one); ``key_naming_weight`` > 0 adds
+    > 0 adds that times the cross-entropy of the fusion's naming of the first referred object
+    (``fusion.name_referent``, read off [NAV] or, with ``fusion.name_from=reference``, off r_1) against the category
+    and the colour word of the landmark instructions (the sum of the two, averaged over the batch's landmark
+    samples; 0 in a batch without one); ``key_naming_weight`` > 0 adds
     that times the same cross-entropy of the naming read off the key (``fusion.name_keys``) at the working cell
     nearest the first referred object, on the landmark samples with it in the grid; ``offset_weight`` > 0 adds that
     times the smooth-L1 of the fusion's offset of the target from the first referent (``fusion.offset_guess``)
@@ -135,16 +139,16 @@ def naming_loss(named: tuple[torch.Tensor, torch.Tensor], batch: dict, rows: lis
 def key_naming_loss(
     key_named: tuple[torch.Tensor, torch.Tensor],
     centres: torch.Tensor,
-    referred_xy: list,
+    referred_xy: Sequence[Sequence[Sequence[float]] | None],
     batch: dict,
     extent_m: float,
 ) -> torch.Tensor:
-    """Per-cell category (B, S², K) and colour (B, S², C + 1) logits, the cells' centres (S², 2) metres -> the
-    :func:`naming_loss` of each landmark sample's logits at the cell nearest its first referred object, over the
-    landmark samples with one inside the grid; 0 without one."""
+    """Per-cell category (B, S², K) and colour (B, S², C + 1) logits, the centres (S², 2) metres of the same cells in
+    the same order (the fusion's :class:`Referent` cells) -> the :func:`naming_loss` of each landmark sample's logits
+    at the cell nearest its first referred object, over the landmark samples with one inside the grid; 0 without."""
     origins, inside = referred_targets(referred_xy, 1, extent_m)
     rows = [i for i, family in enumerate(batch["family"]) if family == "landmark" and inside[i, 0]]
-    distance = torch.cdist(origins[:, 0].to(centres), centres)  # (B, S²)
-    cell = distance.argmin(dim=1).to(key_named[0].device)
+    squared = ((centres[None] - origins[:, :1].to(centres)) ** 2).sum(-1)  # (B, S²)
+    cell = squared.argmin(dim=1).to(key_named[0].device)
     picked = torch.arange(len(cell), device=cell.device)
     return naming_loss((key_named[0][picked, cell], key_named[1][picked, cell]), batch, rows)
