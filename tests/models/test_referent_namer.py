@@ -19,6 +19,16 @@ GRID = BEVGrid(6.4, 0.2)
 CATEGORY_NAMES = [c.name for c in CATEGORIES]
 
 
+def layer_norm(x: torch.Tensor) -> torch.Tensor:
+    """LayerNorm over the last dimension by hand (unit weight, zero bias, eps 1e-5)."""
+    return (x - x.mean(-1, keepdim=True)) / torch.sqrt(x.var(-1, unbiased=False, keepdim=True) + 1e-5)
+
+
+def nll(row: torch.Tensor, k: int) -> float:
+    """-log softmax(row)[k], by hand."""
+    return -(row[k].item() - math.log(row.exp().sum().item()))
+
+
 def test_the_first_reference_is_the_first_named_category_and_the_colour_word_before_it() -> None:
     assert first_reference("stand behind the brown chair") == ("chair", "brown")
     assert first_reference("walk between the lamp and the red table") == ("lamp", None)
@@ -67,7 +77,7 @@ def test_naming_leaves_the_fusions_outputs_as_they_are_and_reads_nav_alone(fusio
         torch.testing.assert_close(got, want, rtol=0, atol=0)
     category, colour = out.named
     assert category.shape == (2, len(CATEGORIES)) and colour.shape == (2, len(COLOURS) + 1)
-    normed = (nav - nav.mean(-1, keepdim=True)) / torch.sqrt(nav.var(-1, unbiased=False, keepdim=True) + 1e-5)
+    normed = layer_norm(nav)
     for k, readout in enumerate((naming.namer.category, naming.namer.colour)):
         torch.testing.assert_close(other_scene.named[k], out.named[k])  # [NAV] alone
         with torch.no_grad():
@@ -87,9 +97,6 @@ def test_region_bce_adds_the_naming_cross_entropy_over_the_landmark_samples_alon
     bce = torch.nn.functional.binary_cross_entropy_with_logits(
         logits, batch["region_mask"].float(), pos_weight=torch.tensor(10.0)
     )
-
-    def nll(row: torch.Tensor, k: int) -> float:  # -log softmax(row)[k], by hand
-        return -(row[k].item() - math.log(row.exp().sum().item()))
 
     chair, sofa = CATEGORY_NAMES.index("chair"), CATEGORY_NAMES.index("sofa")
     brown, none = list(COLOURS).index("brown"), len(COLOURS)
@@ -122,7 +129,7 @@ def test_name_from_reference_reads_the_first_reference_vector_and_trains_the_poo
         expected = plain(bev, nav, hidden, mask)
     torch.testing.assert_close(out.logits, expected.logits, rtol=0, atol=0)
     first = seen["reference"][:, 0].detach()  # (B, c): the vector matched against the cells for referent 1
-    normed = (first - first.mean(-1, keepdim=True)) / torch.sqrt(first.var(-1, unbiased=False, keepdim=True) + 1e-5)
+    normed = layer_norm(first)
     for k, readout in enumerate((naming.namer.category, naming.namer.colour)):
         assert readout.in_features == first.shape[-1]
         torch.testing.assert_close(
@@ -161,7 +168,7 @@ def test_name_keys_reads_every_cells_key_and_leaves_the_logits_as_they_are() -> 
     keys = seen["keys"]  # (B, c, S, S); cell (row i, column j) is entry i·S + j
     for b, i, j in ((0, 0, 0), (1, 3, 11), (1, 15, 2)):
         key = keys[b, :, i, j]
-        normed = (key - key.mean()) / torch.sqrt(key.var(unbiased=False) + 1e-5)
+        normed = layer_norm(key)
         for k, readout in enumerate((naming.key_namer.category, naming.key_namer.colour)):
             by_hand = normed @ readout.weight.T + readout.bias
             torch.testing.assert_close(out.key_named[k][b, i * 16 + j], by_hand, atol=1e-5, rtol=1e-5)
@@ -184,9 +191,6 @@ def test_key_naming_takes_the_cell_nearest_the_first_referred_object_on_landmark
         "referred_xy": [[[0.8, -0.7]], [], [[-0.4, 0.3], [1.0, 1.0]], [[9.0, 0.0]]],
     }
     logits = torch.zeros(4, 2, 2)
-
-    def nll(row: torch.Tensor, k: int) -> float:
-        return -(row[k].item() - math.log(row.exp().sum().item()))
 
     chair, lamp = CATEGORY_NAMES.index("chair"), CATEGORY_NAMES.index("lamp")
     brown, none = list(COLOURS).index("brown"), len(COLOURS)
@@ -215,6 +219,6 @@ def test_with_nav_reference_the_naming_reads_the_reference_vector_with_the_nav_t
         out = fusion(bev, nav, hidden, mask)
         nav_normed = fusion.text_norm(nav)
         first = seen["pooled"][:, 0] + nav_normed @ fusion.nav_reference.weight[:64].T + fusion.nav_reference.bias[:64]
-        normed = (first - first.mean(-1, keepdim=True)) / torch.sqrt(first.var(-1, unbiased=False, keepdim=True) + 1e-5)
+        normed = layer_norm(first)
         by_hand = normed @ fusion.namer.colour.weight.T + fusion.namer.colour.bias
     torch.testing.assert_close(out.named[1], by_hand, atol=1e-5, rtol=1e-5)
