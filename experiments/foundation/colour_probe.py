@@ -5,6 +5,10 @@ from the instruction's token states) with every working cell's key (src/beacon/m
 same-category twin is in view, only the colour word tells the named piece from the twin. On the landmark samples
 whose instruction names a colour ("the red sofa"), this script takes
 
+- **encoder**: the frozen image encoder's features (before the trained 1×1 projection), lifted to the BEV grid as
+  the image branch lifts its own output (``lift_to_bev``), at the BEV cell holding the named object's centre — what
+  the views give that cell (``image_branch=timm`` only; with a feature cache the cached features);
+- **image**: the image branch's output at that cell (projected and lifted, before the gate);
 - **bev**: F_BEV pooled to the working grid (what the cells are made of, before the coordinates are appended) at
   the working cell holding the named object's centre;
 - **key**: the key vector (``fusion.keys``) at that cell;
@@ -12,8 +16,10 @@ whose instruction names a colour ("the red sofa"), this script takes
 
 and fits a linear classifier (multinomial logistic regression on standardised features) from each to the colour
 word and to the category, on ``--train-samples`` training samples spread over the train split, scored on
-``--samples`` val samples against the most common class's share. A colour the keys do not carry cannot be matched
-whatever the words give; a colour the reference drops cannot be asked for::
+``--samples`` val samples against the most common class's share — over them all, and over the samples whose views
+show the named object (at least ``SEEN_PIXELS`` pixels of its category within ``--radius`` of its centre, as
+referent_breakdown.py counts them): a colour no view shows is in no cell. A colour the keys do not carry cannot be
+matched whatever the words give; a colour the reference drops cannot be asked for::
 
     python experiments/foundation/colour_probe.py runs/<run>/stage2/checkpoints/last.ckpt --out FILE.json
 """
@@ -21,22 +27,27 @@ whatever the words give; a colour the reference drops cannot be asked for::
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 from pathlib import Path
 
 import numpy as np
 import torch
-from referent_breakdown import spread
+from referent_breakdown import CHUNK, item_category_pixels, spread
 from rich.progress import track
 from torch.utils.data import DataLoader
 
 from beacon.data import open_split
 from beacon.data.datamodule import collate
 from beacon.lit.checkpoint import stage2_and_split
+from beacon.models.fusion.cell_coordinates import cell_centres
+from beacon.models.image_branch.lift import lift_to_bev
 from beacon.sim.procedural.catalogue import first_reference
 
 #: Steps of the full-batch classifier fit, and its L2 weight.
 FIT_STEPS, WEIGHT_DECAY = 300, 1e-3
+#: Pixels of the named category near the object for it to count as seen (referent_breakdown.py's "seen" bin).
+SEEN_PIXELS = 50
 
 
 def named_cell(centres: torch.Tensor, xy: list[float]) -> int | None:
@@ -48,59 +59,98 @@ def named_cell(centres: torch.Tensor, xy: list[float]) -> int | None:
     return best if float(distance[best]) <= pitch * 2**0.5 else None
 
 
+def lifted_encoder_features(branch, seen: dict[str, torch.Tensor]):
+    """Hooks on an ``image_branch=timm`` ``branch`` that put into ``seen["encoder"]`` its encoder's features (the
+    projection's input) lifted to the BEV grid (B, encoder_channels, G, G) the way the branch lifts its output."""
+    inputs: dict[str, tuple] = {}
+
+    def lift(_module, args, _out) -> None:
+        depth, intrinsics, cam_to_agent = inputs["views"]
+        seen["encoder"] = lift_to_bev(args[0], depth, intrinsics, cam_to_agent, branch.grid, branch.z_range)
+
+    return [
+        branch.register_forward_pre_hook(lambda _m, args: inputs.__setitem__("views", args[1:4])),
+        branch.project.register_forward_hook(lift),
+    ]
+
+
 @torch.no_grad()
-def features(module, dataset, batch_size: int = 16) -> dict[str, object]:
-    """Per colour-naming landmark sample of ``dataset``: pooled F_BEV (N, C) and the key (N, c) at the named object's
-    cell, the first reference vector (N, c), its colour word and category."""
+def features(module, dataset, radius_m: float, batch_size: int = 16) -> dict[str, object]:
+    """Per colour-naming landmark sample of ``dataset``: the lifted encoder features (N, E) and the image branch's
+    output (N, I) at the named object's BEV cell, pooled F_BEV (N, C) and the key (N, c) at its working cell, the
+    first reference vector (N, c), its colour word and category, and the named object's seen pixels (N,)."""
     model, fusion = module.model.eval(), module.model.head.fusion
+    branch = model.bev_encoder.image_branch
+    if not hasattr(branch, "project"):
+        raise SystemExit(f"the probe reads image_branch=timm features; this checkpoint's is {type(branch).__name__}")
     seen: dict[str, torch.Tensor] = {}
     coordinates = len(fusion.coords)
     hooks = [
+        *lifted_encoder_features(branch, seen),
+        branch.register_forward_hook(lambda _m, _i, out: seen.__setitem__("image", out)),
         fusion.cells.register_forward_hook(
             lambda _m, inputs, _out: seen.__setitem__("bev", inputs[0][:, :-coordinates])
         ),
         fusion.keys.register_forward_hook(lambda _m, _i, out: seen.__setitem__("keys", out)),
         fusion.reference.register_forward_hook(lambda _m, _i, out: seen.__setitem__("reference", out)),
     ]
-    bevs, keys, references, colours, categories = [], [], [], [], []
+    taps: dict[str, list[torch.Tensor]] = {name: [] for name in ("encoder", "image", "bev", "key", "reference")}
+    colours, categories, rows, centres_xy = [], [], [], []
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=False, collate_fn=collate)
     centres = fusion.centres.cpu()
+    grid_centres = cell_centres(branch.grid, branch.grid.size)
     try:
-        for batch in track(loader, description=f"features of {len(dataset)} samples", transient=True):
+        for start, batch in zip(
+            itertools.count(0, batch_size),
+            track(loader, description=f"features of {len(dataset)} samples", transient=True),
+            strict=False,
+        ):
             model(batch)
-            cell_bev = seen["bev"].flatten(2).transpose(1, 2).float().cpu()  # (B, S², C)
-            cell_keys = seen["keys"].flatten(2).transpose(1, 2).float().cpu()  # (B, S², c)
+            per_cell = {
+                name: seen[tap].flatten(2).transpose(1, 2).float().cpu()  # (B, cells, channels)
+                for name, tap in (("encoder", "encoder"), ("image", "image"), ("bev", "bev"), ("key", "keys"))
+            }
             reference = seen["reference"][:, 0].float().cpu()  # (B, c)
             for k, (text, referred) in enumerate(zip(batch["instruction"], batch["referred_xy"], strict=True)):
                 if not referred:
                     continue
                 category, colour = first_reference(text)
-                cell = named_cell(centres, referred[0])
-                if colour is None or cell is None:
+                cell, bev_cell = named_cell(centres, referred[0]), named_cell(grid_centres, referred[0])
+                if colour is None or cell is None or bev_cell is None:
                     continue
-                bevs.append(cell_bev[k, cell])
-                keys.append(cell_keys[k, cell])
-                references.append(reference[k])
+                for name in ("encoder", "image"):
+                    taps[name].append(per_cell[name][k, bev_cell])
+                for name in ("bev", "key"):
+                    taps[name].append(per_cell[name][k, cell])
+                taps["reference"].append(reference[k])
                 colours.append(colour)
                 categories.append(category)
+                rows.append(start + k)
+                centres_xy.append(referred[0])
     finally:
         for hook in hooks:
             hook.remove()
     if not colours:
         raise SystemExit(f"none of the {len(dataset)} samples is a landmark sample naming a colour in the grid")
+    shown: list[int] = []
+    for start in range(0, len(rows), CHUNK):
+        chunk = slice(start, start + CHUNK)
+        shown += item_category_pixels([dataset[k] for k in rows[chunk]], centres_xy[chunk], radius_m)[0]
     return {
-        "bev": torch.stack(bevs),
-        "key": torch.stack(keys),
-        "reference": torch.stack(references),
+        **{name: torch.stack(values) for name, values in taps.items()},
         "colour": colours,
         "category": categories,
+        "seen": np.asarray(shown),
     }
 
 
-def probe(train_x: torch.Tensor, train_y: list[str], val_x: torch.Tensor, val_y: list[str]) -> dict[str, float]:
+def probe(
+    train_x: torch.Tensor, train_y: list[str], val_x: torch.Tensor, val_y: list[str], val_shown: np.ndarray
+) -> dict[str, float]:
     """A multinomial logistic regression fitted on (train_x (N, c), train_y), scored on the val pair: accuracy and
-    the most common training class's share of val, in percent, and how many val samples carry a class the training
-    samples never showed (scored wrong: the probe cannot name it)."""
+    the most common training class's share of val, in percent, over all val samples and over those ``val_shown``
+    (N,) bool marks, and how many val samples carry a class the training samples never showed (scored wrong: the
+    probe cannot name it)."""
     classes = sorted(set(train_y))
     index = {name: k for k, name in enumerate(classes)}
     mean, std = train_x.mean(0), train_x.std(0).clamp_min(1e-6)
@@ -119,10 +169,13 @@ def probe(train_x: torch.Tensor, train_y: list[str], val_x: torch.Tensor, val_y:
     with torch.no_grad():
         guess = [classes[k] for k in linear(xv).argmax(1).tolist()]
     common = max(classes, key=train_y.count)
+    right = np.asarray([g == t for g, t in zip(guess, val_y, strict=True)])
     return {
         "count": len(val_y),
-        "accuracy": 100.0 * float(np.mean([g == t for g, t in zip(guess, val_y, strict=True)])),
+        "accuracy": 100.0 * float(right.mean()),
         "most_common": 100.0 * val_y.count(common) / len(val_y),
+        "shown_count": int(val_shown.sum()),
+        "accuracy_shown": 100.0 * float(right[val_shown].mean()) if val_shown.any() else float("nan"),
         "unseen_in_training": sum(name not in index for name in val_y),
     }
 
@@ -133,16 +186,20 @@ def main() -> None:
     parser.add_argument("--data", default="data/procedural")
     parser.add_argument("--samples", type=int, default=1200, help="val samples, spread evenly over the split")
     parser.add_argument("--train-samples", type=int, default=2400, help="training samples to fit the probes on")
+    parser.add_argument("--radius", type=float, default=1.0, help="metres around the object that count as it seen")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     module, val = stage2_and_split(args.checkpoint, args.data, "val")
     train = open_split(args.data, "train")
-    fitted = features(module, spread(train, args.train_samples))
-    scored = features(module, spread(val, args.samples))
+    fitted = features(module, spread(train, args.train_samples), args.radius)
+    scored = features(module, spread(val, args.samples), args.radius)
+    shown = scored["seen"] >= SEEN_PIXELS
     report: dict[str, object] = {"checkpoint": str(args.checkpoint), "train_count": len(fitted["colour"])}
-    for source in ("bev", "key", "reference"):
+    for source in ("encoder", "image", "bev", "key", "reference"):
         for label in ("colour", "category"):
-            report[f"{label}_from_{source}"] = probe(fitted[source], fitted[label], scored[source], scored[label])
+            report[f"{label}_from_{source}"] = probe(
+                fitted[source], fitted[label], scored[source], scored[label], shown
+            )
             print(f"{label} from {source}:", report[f"{label}_from_{source}"])
     if args.out:
         args.out.write_text(json.dumps(report, indent=1) + "\n")
