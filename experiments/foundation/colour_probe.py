@@ -6,11 +6,12 @@ same-category twin is in view, only the colour word tells the named piece from t
 whose instruction names a colour ("the red sofa"), this script takes
 
 - **encoder**: the frozen image encoder's features (before the trained 1×1 projection), lifted to the BEV grid as
-  the image branch lifts its own output (``lift_to_bev``), at the BEV cell holding the named object's centre — what
-  the views give that cell (``image_branch=timm`` only; with a feature cache the cached features);
-- **image**: the image branch's output at that cell (projected and lifted, before the gate);
+  the image branch lifts its own output (``lift_to_bev``) and pooled to the working grid as the fusion pools F_BEV,
+  at the working cell holding the named object's centre — what the views give that cell (``image_branch=timm``
+  only; with a feature cache the cached features);
+- **image**: the image branch's output (projected and lifted, before the gate) pooled the same way, at that cell;
 - **bev**: F_BEV pooled to the working grid (what the cells are made of, before the coordinates are appended) at
-  the working cell holding the named object's centre;
+  that cell;
 - **key**: the key vector (``fusion.keys``) at that cell;
 - **reference**: the first reference vector (``fusion.reference``, slot 0);
 
@@ -18,7 +19,9 @@ and fits a linear classifier (multinomial logistic regression on standardised fe
 word and to the category, on ``--train-samples`` training samples spread over the train split, scored on
 ``--samples`` val samples against the most common class's share — over them all, and over the samples whose views
 show the named object (at least ``SEEN_PIXELS`` pixels of its category within ``--radius`` of its centre, as
-referent_breakdown.py counts them): a colour no view shows is in no cell. A colour the keys do not carry cannot be
+referent_breakdown.py counts them): a colour no view shows is in no cell. It counts too how many of the samples
+have any of the named object's lifted pixels in that working cell, and in the 3 × 3 working cells around it: the
+views see an object's faces, which can land in the cells before its centre. A colour the keys do not carry cannot be
 matched whatever the words give; a colour the reference drops cannot be asked for::
 
     python experiments/foundation/colour_probe.py runs/<run>/stage2/checkpoints/last.ckpt --out FILE.json
@@ -33,15 +36,16 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from referent_breakdown import CHUNK, item_category_pixels, spread
+from referent_breakdown import CHUNK, category_points, item_category_pixels, spread
 from rich.progress import track
 from torch.utils.data import DataLoader
 
 from beacon.data import open_split
 from beacon.data.datamodule import collate
+from beacon.geometry import BEVGrid
 from beacon.lit.checkpoint import stage2_and_split
-from beacon.models.fusion.cell_coordinates import cell_centres
 from beacon.models.image_branch.lift import lift_to_bev
+from beacon.models.observations import distinct_observations
 from beacon.sim.procedural.catalogue import first_reference
 
 #: Steps of the full-batch classifier fit, and its L2 weight.
@@ -74,6 +78,20 @@ def lifted_encoder_features(branch, seen: dict[str, torch.Tensor]):
     ]
 
 
+def object_pixels_at_cell(
+    items: list[dict], centres: list, working: BEVGrid, z_range: tuple[float, float], radius_m: float
+) -> tuple[list[int], list[int]]:
+    """Per loaded sample, how many of its first named object's pixels (its category within ``radius_m`` of the
+    centre ``centres[k]``, valid depth, height inside ``z_range`` as the lift keeps them) land in the ``working``
+    grid's cell holding that centre, and in the 3 × 3 cells around it."""
+    points, near, shows = category_points(items, centres, radius_m)
+    kept = near & shows & (points[..., 2] >= z_range[0]) & (points[..., 2] <= z_range[1])
+    cells = working.xy_to_cell(points[..., :2])  # (B, V, H, W, 2)
+    centre = working.xy_to_cell(torch.tensor(centres, dtype=points.dtype))[:, None, None, None]  # (B, 1, 1, 1, 2)
+    apart = (cells - centre).abs().amax(-1)  # cells apart in the larger of the two directions
+    return (kept & (apart == 0)).flatten(1).sum(1).tolist(), (kept & (apart <= 1)).flatten(1).sum(1).tolist()
+
+
 @torch.no_grad()
 def features(module, dataset, radius_m: float, batch_size: int = 16) -> dict[str, object]:
     """Per colour-naming landmark sample of ``dataset``: the lifted encoder features (N, E) and the image branch's
@@ -98,7 +116,6 @@ def features(module, dataset, radius_m: float, batch_size: int = 16) -> dict[str
     colours, categories, rows, centres_xy = [], [], [], []
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=False, collate_fn=collate)
     centres = fusion.centres.cpu()
-    grid_centres = cell_centres(branch.grid, branch.grid.size)
     try:
         for start, batch in zip(
             itertools.count(0, batch_size),
@@ -106,8 +123,13 @@ def features(module, dataset, radius_m: float, batch_size: int = 16) -> dict[str
             strict=False,
         ):
             model(batch)
+            shared = distinct_observations(batch)  # the BEV encoder ran once per distinct observation
+            for tap in ("encoder", "image"):
+                seen[tap] = seen[tap] if shared is None else seen[tap][shared[1]]
+            for tap in ("encoder", "image"):  # to the working grid, as the fusion pools F_BEV
+                seen[tap] = torch.nn.functional.adaptive_avg_pool2d(seen[tap], fusion.work_size)
             per_cell = {
-                name: seen[tap].flatten(2).transpose(1, 2).float().cpu()  # (B, cells, channels)
+                name: seen[tap].flatten(2).transpose(1, 2).float().cpu()  # (B, S², channels)
                 for name, tap in (("encoder", "encoder"), ("image", "image"), ("bev", "bev"), ("key", "keys"))
             }
             reference = seen["reference"][:, 0].float().cpu()  # (B, c)
@@ -115,12 +137,10 @@ def features(module, dataset, radius_m: float, batch_size: int = 16) -> dict[str
                 if not referred:
                     continue
                 category, colour = first_reference(text)
-                cell, bev_cell = named_cell(centres, referred[0]), named_cell(grid_centres, referred[0])
-                if colour is None or cell is None or bev_cell is None:
+                cell = named_cell(centres, referred[0])
+                if colour is None or cell is None:
                     continue
-                for name in ("encoder", "image"):
-                    taps[name].append(per_cell[name][k, bev_cell])
-                for name in ("bev", "key"):
+                for name in ("encoder", "image", "bev", "key"):
                     taps[name].append(per_cell[name][k, cell])
                 taps["reference"].append(reference[k])
                 colours.append(colour)
@@ -132,15 +152,22 @@ def features(module, dataset, radius_m: float, batch_size: int = 16) -> dict[str
             hook.remove()
     if not colours:
         raise SystemExit(f"none of the {len(dataset)} samples is a landmark sample naming a colour in the grid")
-    shown: list[int] = []
+    working = BEVGrid(branch.grid.extent_m, 2 * branch.grid.extent_m / fusion.work_size)
+    shown, in_cell, around = [], [], []
     for start in range(0, len(rows), CHUNK):
         chunk = slice(start, start + CHUNK)
-        shown += item_category_pixels([dataset[k] for k in rows[chunk]], centres_xy[chunk], radius_m)[0]
+        items = [dataset[k] for k in rows[chunk]]
+        shown += item_category_pixels(items, centres_xy[chunk], radius_m)[0]
+        cell_counts = object_pixels_at_cell(items, centres_xy[chunk], working, branch.z_range, radius_m)
+        in_cell += cell_counts[0]
+        around += cell_counts[1]
     return {
         **{name: torch.stack(values) for name, values in taps.items()},
         "colour": colours,
         "category": categories,
         "seen": np.asarray(shown),
+        "in_cell": np.asarray(in_cell),
+        "around_cell": np.asarray(around),
     }
 
 
@@ -194,7 +221,17 @@ def main() -> None:
     fitted = features(module, spread(train, args.train_samples), args.radius)
     scored = features(module, spread(val, args.samples), args.radius)
     shown = scored["seen"] >= SEEN_PIXELS
-    report: dict[str, object] = {"checkpoint": str(args.checkpoint), "train_count": len(fitted["colour"])}
+    report: dict[str, object] = {
+        "checkpoint": str(args.checkpoint),
+        "train_count": len(fitted["colour"]),
+        "object_in_cell": {
+            "count": len(scored["colour"]),
+            "shown": int(shown.sum()),
+            "pixels_in_cell": int((scored["in_cell"] > 0).sum()),
+            "pixels_in_3x3": int((scored["around_cell"] > 0).sum()),
+        },
+    }
+    print("the named object's lifted pixels at its working cell:", report["object_in_cell"])
     for source in ("encoder", "image", "bev", "key", "reference"):
         for label in ("colour", "category"):
             report[f"{label}_from_{source}"] = probe(

@@ -13,8 +13,9 @@ from torch import nn
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments" / "foundation"))
 
-from colour_probe import lifted_encoder_features, named_cell, probe
+from colour_probe import lifted_encoder_features, named_cell, object_pixels_at_cell, probe
 
+from beacon.data.construction import CATEGORY_NAMES
 from beacon.geometry import BEVGrid
 from beacon.models.image_branch.lift import lift_to_bev
 
@@ -92,3 +93,26 @@ def test_the_lifted_encoder_tap_is_the_projections_input_lifted_with_the_views_g
         hook.remove()
     assert out.abs().sum() > 0
     torch.testing.assert_close(seen["encoder"], out)
+
+
+def test_object_pixels_at_cell_counts_the_named_objects_kept_pixels_in_its_cell_and_the_3x3_around() -> None:
+    # one 4 × 4 view looking along agent x from 1 m up, every pixel at depth 2.1 m: column u lands at
+    # y = -(u - 1.5) / 4 · 2.1 = 0.79, 0.26, -0.26, -0.79 (working cells j = 14, 15, 16, 17 of 0.4 m), row v at
+    # height z = 1 - (v - 1.5) / 4 · 2.1 = 1.79, 1.26, 0.74, 0.21; all at x = 2.1 (i = 10), as is the centre (2.1, 0.1)
+    cam_to_agent = np.eye(4, dtype=np.float32)
+    cam_to_agent[:3, :3] = [[0, 0, 1], [-1, 0, 0], [0, -1, 0]]
+    cam_to_agent[2, 3] = 1.0
+    category = np.full((1, 4, 4), CATEGORY_NAMES.index("sofa") + 1, dtype=np.int64)
+    category[0, 0, 1] = CATEGORY_NAMES.index("chair") + 1  # one pixel of the centre column shows another category
+    item = {
+        "depth": np.full((1, 4, 4), 2.1, dtype=np.float32),
+        "intrinsics": np.array([[[4.0, 0, 2.0], [0, 4.0, 2.0], [0, 0, 1]]], dtype=np.float32),
+        "cam_to_agent": cam_to_agent[None],
+        "category": category,
+        "instruction": "go behind the red sofa",
+    }
+    working = BEVGrid(6.4, 0.4)
+    # heights 0.5 … 2 keep rows 0–2: the centre column's 3 pixels but the chair's; columns 0–2 around it
+    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (0.5, 2.0), 1.0) == ([2], [8])
+    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (-0.1, 2.0), 1.0) == ([3], [11])
+    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (-0.1, 2.0), 0.5) == ([3], [7])  # |Δy| > 0.5 drop

@@ -232,3 +232,41 @@ def test_nav_reference_adds_a_linear_map_of_the_normed_nav_to_each_pooled_refere
             torch.testing.assert_close(got[:, r], by_hand, atol=1e-5, rtol=1e-5)
         with_nav.nav_reference.weight.zero_(), with_nav.nav_reference.bias.zero_()
         torch.testing.assert_close(with_nav(bev, nav, hidden, mask).logits, plain(bev, nav, hidden, mask).logits)
+
+
+def test_cell_kernel_3_makes_each_cell_a_sum_over_its_zero_padded_neighbourhood() -> None:
+    torch.manual_seed(0)
+    fusion = ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, cell_kernel=3).eval()
+    bev = _inputs()[0]
+    with torch.no_grad():
+        cells = fusion.encode_cells(bev)  # (B, c, 32, 32)
+        pooled = torch.nn.functional.adaptive_avg_pool2d(bev, 32)
+        x = torch.cat([pooled, fusion.coords.expand(2, -1, -1, -1)], dim=1)  # (B, 8 + 5, 32, 32)
+        conv = fusion.cells[0]
+        for i, j in ((5, 7), (0, 31)):  # an inner cell and a corner, whose outside neighbours count as zero
+            total = conv.bias.clone().expand(2, -1).clone()
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    if 0 <= i + di < 32 and 0 <= j + dj < 32:
+                        total += x[:, :, i + di, j + dj] @ conv.weight[:, :, di + 1, dj + 1].T
+            torch.testing.assert_close(cells[:, :, i, j], torch.nn.functional.gelu(total), atol=1e-5, rtol=1e-5)
+
+
+def test_only_a_wider_cell_kernel_lets_a_neighbours_features_reach_a_cell() -> None:
+    bev = _inputs()[0]
+    moved = bev.clone()
+    moved[:, :, 20:22, 22:24] += 5.0  # the working cell (10, 11) of the 64 → 32 pooling
+    for kernel, reaches in ((1, False), (3, True)):
+        torch.manual_seed(0)
+        fusion = ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, cell_kernel=kernel).eval()
+        with torch.no_grad():
+            change = (fusion.encode_cells(moved) - fusion.encode_cells(bev)).abs().sum(1)  # (B, 32, 32)
+        assert change[:, 10, 11].min() > 0
+        assert bool((change[:, 10, 12] > 0).all()) is reaches and bool((change[:, 9, 10] > 0).all()) is reaches
+        assert change[:, 10, 13].max() == 0  # two cells away: out of either kernel's reach
+
+
+@pytest.mark.parametrize("kernel", [0, 2])
+def test_a_cell_kernel_without_a_centre_cell_is_refused(kernel: int) -> None:
+    with pytest.raises(ValueError, match="cell_kernel must be an odd number"):
+        ReferentFusion(8, 16, GRID.size, GRID.extent_m, GRID.cell_m, cell_kernel=kernel)

@@ -18,3 +18,4 @@ offset_guess: false       # the target's offset from the first referent read off
 offset_sigma_m: 0.5       # the width of the Gaussian that draws the offset's point on the cells
 pool_heads: 1             # attention heads pooling each reference vector from the tokens (each its share of channels)
 nav_reference: false      # each reference vector plus Linear(LayerNorm(F_NAV)): [NAV]'s words, no attention
+cell_kernel: 1            # the cell encoder's side: 3 reads each cell's neighbours (an object's faces)

@@ -6,7 +6,8 @@ object. The ConvFuser and the cross-attention fusion have to learn both steps in
 makes them explicit (what it was measured to do: experiments/grounding/README.md):
 
 1. F_BEV pooled to a coarser ``work_size`` grid plus five coordinate channels (x, y, r, cos θ, sin θ), a 1×1
-   convolution → cell features;
+   convolution (``cell_kernel`` a side: 3 lets a cell's features reach its neighbours', where the views put an
+   object's visible faces when its centre cell holds none of its pixels) → cell features;
 2. ``referents`` reference vectors, each attention-pooled from the LayerNormed instruction token states (the
    query of the pooling comes from [NAV]; ``pool_heads`` heads, each pooling its own share of the channels, so
    that one reference can gather a colour word and a category word at once); each is matched against every cell
@@ -97,6 +98,7 @@ class ReferentFusion(nn.Module):
         name_from: str = "nav",
         name_keys: bool = False,
         nav_reference: bool = False,
+        cell_kernel: int = 1,
     ) -> None:
         super().__init__()
         if grid_size % work_size:
@@ -120,11 +122,15 @@ class ReferentFusion(nn.Module):
             raise ValueError(f"pool_heads must be ≥ 1 and divide channels {channels}, got {pool_heads}")
         if offset_sigma_m <= 0:
             raise ValueError(f"offset_sigma_m must be > 0, got {offset_sigma_m}")
+        if cell_kernel < 1 or cell_kernel % 2 == 0:
+            raise ValueError(f"cell_kernel must be an odd number ≥ 1 (the cell at the centre), got {cell_kernel}")
         self.guess_from, self.name_from, self.offset_sigma_m = guess_from, name_from, float(offset_sigma_m)
         coords = coordinate_channels(grid, work_size)
         self.register_buffer("coords", coords, persistent=False)
         self.register_buffer("centres", cell_centres(grid, work_size), persistent=False)
-        self.cells = nn.Sequential(nn.Conv2d(bev_channels + 5, channels, 1), nn.GELU())
+        self.cells = nn.Sequential(
+            nn.Conv2d(bev_channels + 5, channels, cell_kernel, padding=cell_kernel // 2), nn.GELU()
+        )
         self.keys = nn.Conv2d(channels, channels, 1)
         self.text_norm = nn.LayerNorm(nav_dim)
         self.pool_queries = nn.Linear(nav_dim, referents * channels)
@@ -152,7 +158,8 @@ class ReferentFusion(nn.Module):
         self.out = nn.Conv2d(channels, 1, 1)
 
     def encode_cells(self, bev: torch.Tensor) -> torch.Tensor:
-        """F_BEV (B, C, G, G) -> cell features (B, c, S, S): pooled to the working grid, coordinates appended, 1×1."""
+        """F_BEV (B, C, G, G) -> cell features (B, c, S, S): pooled to the working grid, coordinates appended, a
+        ``cell_kernel``-sided convolution (zero-padded)."""
         pooled = nn.functional.adaptive_avg_pool2d(bev, self.work_size)
         return self.cells(torch.cat([pooled, self.coords.to(pooled.dtype).expand(len(bev), -1, -1, -1)], dim=1))
 
