@@ -274,6 +274,24 @@ def test_full_offset_image_foundation_is_full_guess_image_foundation_with_the_of
     assert build_model(compose(["experiment=full_offset_image_foundation"]).model, GRID).head.fusion.offset is not None
 
 
+def test_full_named_image_foundation_is_full_offset_image_foundation_with_the_referents_words_asked_for() -> None:
+    offset, named = (
+        compose(["experiment=full_offset_image_foundation"]),
+        compose(["experiment=full_named_image_foundation"]),
+    )
+    fusion, loss = named.model.fusion, named.model.loss
+    assert (fusion.name_referent, fusion.pool_heads, fusion.nav_reference, fusion.name_keys) == (True, 4, True, True)
+    assert (loss.naming_weight, loss.key_naming_weight) == (0.1, 1.0)
+    for key in ("name_referent", "pool_heads", "nav_reference", "name_keys"):
+        fusion[key] = offset.model.fusion[key]
+    loss.naming_weight, loss.key_naming_weight = offset.model.loss.naming_weight, offset.model.loss.key_naming_weight
+    assert named.model == offset.model and named.optim == offset.optim and named.data == offset.data
+    assert named.experiment_name == "full_named_image_foundation"
+    built = build_model(compose(["experiment=full_named_image_foundation"]).model, GRID).head.fusion
+    assert built.nav_reference is not None and built.key_namer is not None and built.namer is not None
+    assert built.pool.num_heads == 4
+
+
 def test_full_image_foundation_is_full_with_the_shipped_frozen_image_encoder_only() -> None:
     from safetensors.torch import load_file
 
