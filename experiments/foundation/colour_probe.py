@@ -63,14 +63,16 @@ def named_cell(centres: torch.Tensor, xy: list[float]) -> int | None:
     return best if float(distance[best]) <= pitch * 2**0.5 else None
 
 
-def lifted_encoder_features(branch, seen: dict[str, torch.Tensor]):
+def lifted_encoder_features(branch, seen: dict[str, torch.Tensor], z_range: tuple[float, float] | None = None):
     """Hooks on an ``image_branch=timm`` ``branch`` that put into ``seen["encoder"]`` its encoder's features (the
-    projection's input) lifted to the BEV grid (B, encoder_channels, G, G) the way the branch lifts its output."""
+    projection's input) lifted to the BEV grid (B, encoder_channels, G, G) the way the branch lifts its output — or
+    keeping the points whose heights lie in ``z_range`` instead of the branch's."""
     inputs: dict[str, tuple] = {}
+    heights = branch.z_range if z_range is None else z_range
 
     def lift(_module, args, _out) -> None:
         depth, intrinsics, cam_to_agent = inputs["views"]
-        seen["encoder"] = lift_to_bev(args[0], depth, intrinsics, cam_to_agent, branch.grid, branch.z_range)
+        seen["encoder"] = lift_to_bev(args[0], depth, intrinsics, cam_to_agent, branch.grid, heights)
 
     return [
         branch.register_forward_pre_hook(lambda _m, args: inputs.__setitem__("views", args[1:4])),
@@ -93,10 +95,14 @@ def object_pixels_at_cell(
 
 
 @torch.no_grad()
-def features(module, dataset, radius_m: float, batch_size: int = 16) -> dict[str, object]:
+def features(
+    module, dataset, radius_m: float, encoder_z_min: float | None = None, batch_size: int = 16
+) -> dict[str, object]:
     """Per colour-naming landmark sample of ``dataset``: the lifted encoder features (N, E) and the image branch's
     output (N, I) at the named object's BEV cell, pooled F_BEV (N, C) and the key (N, c) at its working cell, the
-    first reference vector (N, c), its colour word and category, and the named object's seen pixels (N,)."""
+    first reference vector (N, c), its colour word and category, and the named object's seen pixels (N,). With
+    ``encoder_z_min`` the encoder tap keeps only the points from that height up (what a lift without the floor
+    would give the cell)."""
     model, fusion = module.model.eval(), module.model.head.fusion
     branch = model.bev_encoder.image_branch
     if not hasattr(branch, "project"):
@@ -104,7 +110,7 @@ def features(module, dataset, radius_m: float, batch_size: int = 16) -> dict[str
     seen: dict[str, torch.Tensor] = {}
     coordinates = len(fusion.coords)
     hooks = [
-        *lifted_encoder_features(branch, seen),
+        *lifted_encoder_features(branch, seen, None if encoder_z_min is None else (encoder_z_min, branch.z_range[1])),
         branch.register_forward_hook(lambda _m, _i, out: seen.__setitem__("image", out)),
         fusion.cells.register_forward_hook(
             lambda _m, inputs, _out: seen.__setitem__("bev", inputs[0][:, :-coordinates])
@@ -214,16 +220,20 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=1200, help="val samples, spread evenly over the split")
     parser.add_argument("--train-samples", type=int, default=2400, help="training samples to fit the probes on")
     parser.add_argument("--radius", type=float, default=1.0, help="metres around the object that count as it seen")
+    parser.add_argument(
+        "--encoder-z-min", type=float, help="lift the encoder tap from this height (metres) up, not the branch's"
+    )
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     module, val = stage2_and_split(args.checkpoint, args.data, "val")
     train = open_split(args.data, "train")
-    fitted = features(module, spread(train, args.train_samples), args.radius)
-    scored = features(module, spread(val, args.samples), args.radius)
+    fitted = features(module, spread(train, args.train_samples), args.radius, args.encoder_z_min)
+    scored = features(module, spread(val, args.samples), args.radius, args.encoder_z_min)
     shown = scored["seen"] >= SEEN_PIXELS
     report: dict[str, object] = {
         "checkpoint": str(args.checkpoint),
         "train_count": len(fitted["colour"]),
+        "encoder_z_min": args.encoder_z_min,
         "object_in_cell": {
             "count": len(scored["colour"]),
             "shown": int(shown.sum()),

@@ -93,6 +93,12 @@ def test_the_lifted_encoder_tap_is_the_projections_input_lifted_with_the_views_g
         hook.remove()
     assert out.abs().sum() > 0
     torch.testing.assert_close(seen["encoder"], out)
+    above: dict[str, torch.Tensor] = {}
+    hooks = lifted_encoder_features(branch, above, z_range=(5.0, 6.0))  # every point lies below 5 m: none kept
+    branch(torch.zeros(batch, views, 3, size, size), depth, intrinsics, cam_to_agent)
+    for hook in hooks:
+        hook.remove()
+    assert above["encoder"].abs().sum() == 0
 
 
 def test_object_pixels_at_cell_counts_the_named_objects_kept_pixels_in_its_cell_and_the_3x3_around() -> None:
