@@ -281,15 +281,16 @@ def test_full_named_image_foundation_is_full_offset_image_foundation_with_the_re
     )
     fusion, loss = named.model.fusion, named.model.loss
     assert (fusion.name_referent, fusion.pool_heads, fusion.nav_reference, fusion.name_keys) == (True, 4, True, True)
+    assert fusion.cell_kernel == 3
     assert (loss.naming_weight, loss.key_naming_weight) == (0.1, 1.0)
-    for key in ("name_referent", "pool_heads", "nav_reference", "name_keys"):
+    for key in ("name_referent", "pool_heads", "nav_reference", "name_keys", "cell_kernel"):
         fusion[key] = offset.model.fusion[key]
     loss.naming_weight, loss.key_naming_weight = offset.model.loss.naming_weight, offset.model.loss.key_naming_weight
     assert named.model == offset.model and named.optim == offset.optim and named.data == offset.data
     assert named.experiment_name == "full_named_image_foundation"
     built = build_model(compose(["experiment=full_named_image_foundation"]).model, GRID).head.fusion
     assert built.nav_reference is not None and built.key_namer is not None and built.namer is not None
-    assert built.pool.num_heads == 4
+    assert built.pool.num_heads == 4 and built.cells[0].kernel_size == (3, 3)
 
 
 def test_full_image_foundation_is_full_with_the_shipped_frozen_image_encoder_only() -> None:
