@@ -130,10 +130,9 @@ def features(
         ):
             model(batch)
             shared = distinct_observations(batch)  # the BEV encoder ran once per distinct observation
-            for tap in ("encoder", "image"):
-                seen[tap] = seen[tap] if shared is None else seen[tap][shared[1]]
-            for tap in ("encoder", "image"):  # to the working grid, as the fusion pools F_BEV
-                seen[tap] = torch.nn.functional.adaptive_avg_pool2d(seen[tap], fusion.work_size)
+            for tap in ("encoder", "image"):  # per sample, pooled to the working grid as the fusion pools F_BEV
+                per_sample = seen[tap] if shared is None else seen[tap][shared[1]]
+                seen[tap] = torch.nn.functional.adaptive_avg_pool2d(per_sample, fusion.work_size)
             per_cell = {
                 name: seen[tap].flatten(2).transpose(1, 2).float().cpu()  # (B, S², channels)
                 for name, tap in (("encoder", "encoder"), ("image", "image"), ("bev", "bev"), ("key", "keys"))
