@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from referent_breakdown import CHUNK, category_points, item_category_pixels, spread
+from referent_breakdown import CHUNK, category_points, spread
 from rich.progress import track
 from torch.utils.data import DataLoader
 
@@ -82,25 +82,39 @@ def lifted_encoder_features(branch, seen: dict[str, torch.Tensor], z_range: tupl
 
 def object_pixels_at_cell(
     items: list[dict], centres: list, working: BEVGrid, z_range: tuple[float, float], radius_m: float
-) -> tuple[list[int], list[int]]:
+) -> tuple[list[int], list[int], list[int]]:
     """Per loaded sample, how many of its first named object's pixels (its category within ``radius_m`` of the
-    centre ``centres[k]``, valid depth, height inside ``z_range`` as the lift keeps them) land in the ``working``
-    grid's cell holding that centre, and in the 3 × 3 cells around it."""
+    centre ``centres[k]``, valid depth) the views show, and how many of those — kept by the lift's ``z_range`` —
+    land in the ``working`` grid's cell holding that centre, and in the 3 × 3 cells around it."""
     points, near, shows = category_points(items, centres, radius_m)
-    kept = near & shows & (points[..., 2] >= z_range[0]) & (points[..., 2] <= z_range[1])
+    seen = near & shows
+    kept = seen & (points[..., 2] >= z_range[0]) & (points[..., 2] <= z_range[1])
     cells = working.xy_to_cell(points[..., :2])  # (B, V, H, W, 2)
     centre = working.xy_to_cell(torch.tensor(centres, dtype=points.dtype))[:, None, None, None]  # (B, 1, 1, 1, 2)
     apart = (cells - centre).abs().amax(-1)  # cells apart in the larger of the two directions
-    return (kept & (apart == 0)).flatten(1).sum(1).tolist(), (kept & (apart <= 1)).flatten(1).sum(1).tolist()
+    return tuple(mask.flatten(1).sum(1).tolist() for mask in (seen, kept & (apart == 0), kept & (apart <= 1)))
+
+
+def named_object_pixels(
+    dataset, rows: list[int], centres: list, working: BEVGrid, z_range: tuple[float, float], radius_m: float
+) -> dict[str, np.ndarray]:
+    """:func:`object_pixels_at_cell` over the samples ``rows`` of ``dataset`` and their named objects' ``centres``,
+    loaded and unprojected ``CHUNK`` at a time: (len(rows),) arrays ``seen``, ``in_cell`` and ``around_cell``."""
+    counts: list[list[int]] = [[], [], []]
+    for start in range(0, len(rows), CHUNK):
+        chunk = slice(start, start + CHUNK)
+        items = [dataset[k] for k in rows[chunk]]
+        parts = object_pixels_at_cell(items, centres[chunk], working, z_range, radius_m)
+        for total, part in zip(counts, parts, strict=True):
+            total += part
+    return {name: np.asarray(values) for name, values in zip(("seen", "in_cell", "around_cell"), counts, strict=True)}
 
 
 @torch.no_grad()
-def features(
-    module, dataset, radius_m: float, encoder_z_min: float | None = None, batch_size: int = 16
-) -> dict[str, object]:
+def features(module, dataset, encoder_z_min: float | None = None, batch_size: int = 16) -> dict[str, object]:
     """Per colour-naming landmark sample of ``dataset``: the lifted encoder features (N, E) and the image branch's
     output (N, I) at the named object's BEV cell, pooled F_BEV (N, C) and the key (N, c) at its working cell, the
-    first reference vector (N, c), its colour word and category, and the named object's seen pixels (N,). With
+    first reference vector (N, c), its colour word and category, the sample's row and the object's centre. With
     ``encoder_z_min`` the encoder tap keeps only the points from that height up (what a lift without the floor
     would give the cell)."""
     model, fusion = module.model.eval(), module.model.head.fusion
@@ -157,22 +171,12 @@ def features(
             hook.remove()
     if not colours:
         raise SystemExit(f"none of the {len(dataset)} samples is a landmark sample naming a colour in the grid")
-    working = BEVGrid(branch.grid.extent_m, 2 * branch.grid.extent_m / fusion.work_size)
-    shown, in_cell, around = [], [], []
-    for start in range(0, len(rows), CHUNK):
-        chunk = slice(start, start + CHUNK)
-        items = [dataset[k] for k in rows[chunk]]
-        shown += item_category_pixels(items, centres_xy[chunk], radius_m)[0]
-        cell_counts = object_pixels_at_cell(items, centres_xy[chunk], working, branch.z_range, radius_m)
-        in_cell += cell_counts[0]
-        around += cell_counts[1]
     return {
         **{name: torch.stack(values) for name, values in taps.items()},
         "colour": colours,
         "category": categories,
-        "seen": np.asarray(shown),
-        "in_cell": np.asarray(in_cell),
-        "around_cell": np.asarray(around),
+        "rows": rows,
+        "centres": centres_xy,
     }
 
 
@@ -226,9 +230,13 @@ def main() -> None:
     args = parser.parse_args()
     module, val = stage2_and_split(args.checkpoint, args.data, "val")
     train = open_split(args.data, "train")
-    fitted = features(module, spread(train, args.train_samples), args.radius, args.encoder_z_min)
-    scored = features(module, spread(val, args.samples), args.radius, args.encoder_z_min)
-    shown = scored["seen"] >= SEEN_PIXELS
+    fitted = features(module, spread(train, args.train_samples), args.encoder_z_min)
+    scored_split = spread(val, args.samples)
+    scored = features(module, scored_split, args.encoder_z_min)
+    branch, fusion = module.model.bev_encoder.image_branch, module.model.head.fusion
+    working = BEVGrid(branch.grid.extent_m, 2 * branch.grid.extent_m / fusion.work_size)
+    pixels = named_object_pixels(scored_split, scored["rows"], scored["centres"], working, branch.z_range, args.radius)
+    shown = pixels["seen"] >= SEEN_PIXELS
     report: dict[str, object] = {
         "checkpoint": str(args.checkpoint),
         "train_count": len(fitted["colour"]),
@@ -236,8 +244,8 @@ def main() -> None:
         "object_in_cell": {
             "count": len(scored["colour"]),
             "shown": int(shown.sum()),
-            "pixels_in_cell": int((scored["in_cell"] > 0).sum()),
-            "pixels_in_3x3": int((scored["around_cell"] > 0).sum()),
+            "pixels_in_cell": int((pixels["in_cell"] > 0).sum()),
+            "pixels_in_3x3": int((pixels["around_cell"] > 0).sum()),
         },
     }
     print("the named object's lifted pixels at its working cell:", report["object_in_cell"])

@@ -119,6 +119,6 @@ def test_object_pixels_at_cell_counts_the_named_objects_kept_pixels_in_its_cell_
     }
     working = BEVGrid(6.4, 0.4)
     # heights 0.5 … 2 keep rows 0–2: the centre column's 3 pixels but the chair's; columns 0–2 around it
-    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (0.5, 2.0), 1.0) == ([2], [8])
-    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (-0.1, 2.0), 1.0) == ([3], [11])
-    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (-0.1, 2.0), 0.5) == ([3], [7])  # |Δy| > 0.5 drop
+    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (0.5, 2.0), 1.0) == ([15], [2], [8])
+    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (-0.1, 2.0), 1.0) == ([15], [3], [11])
+    assert object_pixels_at_cell([item], [[2.1, 0.1]], working, (-0.1, 2.0), 0.5) == ([7], [3], [7])  # |Δy| > 0.5 drop
