@@ -5,7 +5,7 @@
 # vector gets a linear map of LayerNorm(F_NAV) added (nav_reference), and every cell's key names the object at its
 # cell (name_keys, loss.key_naming_weight 1), each cell read by a 3 × 3 encoder (cell_kernel); the same schedule
 # (Stage 2 2400 × 16).
-# experiments/foundation/README.md has its numbers (questions 61–69).
+# experiments/foundation/README.md has its numbers (questions 61–70).
 defaults:
   - full_offset_image_foundation
 
